@@ -1,0 +1,126 @@
+"""What each block of the language may hold: the settings, their kinds of value and dimensions.
+
+The grammar accepts any ``key value``; this table gives them meaning, so the compiler can say
+"unknown setting 'hedding' in aircraft AC1 — did you mean 'heading'?".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from atcctl.units import Dimension
+
+
+class ValueKind(Enum):
+    QUANTITY = "a quantity"
+    VECTOR = "a vector such as (0, 0) km"
+    RANGE = "a range such as 180 .. 220 m/s or ±0.5 deg/s"
+    COUNT = "a whole number"
+    NUMBER = "a number"
+    BOOL = "on or off"
+    CHOICE = "one of the listed words"
+    REF = "a layer name"
+    WORD = "a name"
+    BLOCK = "a block { … }"
+
+
+@dataclass(frozen=True)
+class Key:
+    name: str
+    kind: ValueKind
+    example: str
+    dimension: Dimension = Dimension.NONE
+    required: bool = False
+    choices: tuple[str, ...] = ()
+    block: str | None = None  # the schema of a nested block
+
+    def expects(self) -> str:
+        if self.kind is ValueKind.QUANTITY:
+            return f"a {self.dimension}"
+        if self.kind is ValueKind.VECTOR:
+            return f"a vector of {self.dimension}s"
+        if self.kind is ValueKind.RANGE:
+            return f"a {self.dimension} or a {self.dimension} range"
+        if self.kind is ValueKind.CHOICE:
+            return " or ".join(f"'{c}'" for c in self.choices)
+        return str(self.kind.value)
+
+
+def _keys(*keys: Key) -> dict[str, Key]:
+    return {k.name: k for k in keys}
+
+
+_Q, _V, _R = ValueKind.QUANTITY, ValueKind.VECTOR, ValueKind.RANGE
+_L, _T, _A = Dimension.LENGTH, Dimension.TIME, Dimension.ANGLE
+
+SCHEMAS: dict[str, dict[str, Key]] = {
+    "scenario": _keys(
+        Key("duration", _Q, "duration 3 h", _T),
+        Key("step", _Q, "step 1 s", _T),
+        Key("separation", _Q, "separation 5 nm", _L),
+        Key("arrival", _Q, "arrival 5 km", _L),
+    ),
+    "aircraft": _keys(
+        Key("position", _V, "position (0, 0) km", _L, required=True),
+        Key("heading", _Q, "heading 90 deg", _A, required=True),
+        Key("speed", _Q, "speed 250 m/s", Dimension.SPEED, required=True),
+        Key("destination", _V, "destination (2500, 0) km", _L, required=True),
+    ),
+    "forbidden": _keys(
+        Key("center", _V, "center (400, 25) km", _L, required=True),
+        Key("radius", _Q, "radius 50 km", _L, required=True),
+    ),
+    "layer": _keys(
+        Key("period", _Q, "period 60 s", _T, required=True),
+        Key("horizon", ValueKind.COUNT, "horizon 16"),
+        Key("lookahead", _Q, "lookahead 30 min", _T),
+        Key("speed", _R, "speed 180 .. 200 m/s", Dimension.SPEED, required=True),
+        Key("accel", _R, "accel ±0.1 m/s2", Dimension.ACCELERATION),
+        Key("turn", _R, "turn ±0.5 deg/s", Dimension.TURN_RATE, required=True),
+        Key("weights", ValueKind.BLOCK, "weights { destination 1e-4 }", block="weights"),
+        Key("separation", ValueKind.BOOL, "separation on"),
+        Key("model", ValueKind.CHOICE, "model exact", choices=("exact", "euler")),
+        Key("sqp", ValueKind.BLOCK, "sqp { mode full  tolerance 1e-6 }", block="sqp"),
+    ),
+    "weights": _keys(
+        Key("destination", ValueKind.NUMBER, "destination 1e-4"),
+        Key("accel", ValueKind.NUMBER, "accel 10"),
+        Key("turn", ValueKind.NUMBER, "turn 10"),
+        Key("accel_change", ValueKind.NUMBER, "accel_change 10"),
+        Key("turn_change", ValueKind.NUMBER, "turn_change 10"),
+    ),
+    "sqp": _keys(
+        Key("mode", ValueKind.CHOICE, "mode full", choices=("full", "rti")),
+        Key("tolerance", ValueKind.NUMBER, "tolerance 1e-6"),
+        Key("max_iterations", ValueKind.COUNT, "max_iterations 30"),
+        Key("qp", ValueKind.WORD, "qp clarabel"),
+    ),
+    "controller": _keys(
+        Key("layer", ValueKind.REF, "layer accurate"),
+        Key("global", ValueKind.REF, "global rough"),
+        Key("local", ValueKind.REF, "local detailed"),
+        Key("setpoints", ValueKind.BLOCK, "setpoints { count 2  radius 10 km }", block="setpoints"),
+    ),
+    "setpoints": _keys(
+        Key("count", ValueKind.COUNT, "count 2"),
+        Key("every", _Q, "every 120 s", _T),
+        Key("radius", _Q, "radius 10 km", _L, required=True),
+        Key("target", ValueKind.CHOICE, "target final", choices=("final", "next")),
+        Key("feedback", ValueKind.BOOL, "feedback off"),
+    ),
+}
+
+BLOCK_KINDS = ("scenario", "aircraft", "forbidden", "layer", "controller")
+NESTED_KINDS = ("weights", "sqp", "setpoints")
+
+ALL_KEYS: frozenset[str] = frozenset(k for schema in SCHEMAS.values() for k in schema)
+
+BLOCK_EXAMPLES = {
+    "scenario": 'scenario "title" { duration 1 h }',
+    "aircraft": "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
+    "  destination (100, 0) km }",
+    "forbidden": "forbidden F1 { center (50, 0) km  radius 10 km }",
+    "layer": "layer rough { period 60 s  horizon 8  speed 200 m/s  turn ±0.5 deg/s }",
+    "controller": "controller blc { global rough  local detailed  setpoints { radius 2 km } }",
+}

@@ -1,0 +1,264 @@
+"""The compiled scenario: frozen, typed, SI units throughout.
+
+Times are exact integer milliseconds (``*_ms``); everything else is SI floats (m, rad, m/s, m/s²,
+rad/s). Each object keeps the source spans of its settings so that lint rules can point at them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from types import MappingProxyType
+
+from atcctl.diagnostics import Span
+
+_NO_SPANS: Mapping[str, Span] = MappingProxyType({})
+
+
+def _spans() -> Mapping[str, Span]:
+    return _NO_SPANS
+
+
+@dataclass(frozen=True)
+class Vec2:
+    x: float
+    y: float
+
+    def distance_to(self, other: Vec2) -> float:
+        return math.hypot(self.x - other.x, self.y - other.y)
+
+
+@dataclass(frozen=True)
+class Range:
+    low: float
+    high: float
+
+    @property
+    def is_fixed(self) -> bool:
+        return self.low == self.high
+
+    def contains(self, value: float, rel_tol: float = 1e-9) -> bool:
+        slack = rel_tol * max(1.0, abs(self.low), abs(self.high))
+        return self.low - slack <= value <= self.high + slack
+
+    def wider_than(self, other: Range) -> bool:
+        return self.low < other.low or self.high > other.high
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The ``scenario`` block."""
+
+    title: str = ""
+    duration_ms: int | None = None  # None: until every aircraft has arrived, capped at 6 h
+    step_ms: int = 1000
+    separation_m: float = 5 * 1852.0
+    arrival_m: float = 5000.0
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    DEFAULT_DURATION_CAP_MS = 6 * 3600 * 1000
+
+    @property
+    def step_s(self) -> float:
+        return self.step_ms / 1000.0
+
+    @property
+    def duration_cap_ms(self) -> int:
+        return self.duration_ms if self.duration_ms is not None else self.DEFAULT_DURATION_CAP_MS
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    name: str
+    position: Vec2  # m
+    heading_rad: float  # clockwise from north
+    speed_mps: float
+    destination: Vec2  # m
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class ForbiddenArea:
+    name: str
+    center: Vec2  # m
+    radius_m: float
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    def contains(self, point: Vec2) -> bool:
+        return self.center.distance_to(point) < self.radius_m
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost weights of eqs. (6)/(18), applied to m, m/s² and deg/s as in the thesis's tables."""
+
+    destination: float = 0.0  # W_f
+    accel: float = 0.0  # W_α2
+    turn: float = 0.0  # W_β2
+    accel_change: float = 0.0  # W_α1
+    turn_change: float = 0.0  # W_β1
+
+
+class SqpMode(StrEnum):
+    FULL = "full"
+    RTI = "rti"
+
+
+class Discretization(StrEnum):
+    EXACT = "exact"
+    EULER = "euler"
+
+
+@dataclass(frozen=True)
+class SqpSettings:
+    mode: SqpMode = SqpMode.FULL
+    tolerance: float = 1e-6
+    max_iterations: int = 30
+    qp: str | None = None  # a qpsolvers backend name; None: the project's default
+
+
+class Role(StrEnum):
+    SINGLE = "single"
+    GLOBAL = "global"
+    LOCAL = "local"
+
+
+@dataclass(frozen=True)
+class LayerDef:
+    """A ``layer`` block as written (after ``extends`` is applied); horizon and separation may
+    still depend on how a controller uses the layer."""
+
+    name: str
+    period_ms: int
+    horizon: int | None
+    lookahead_ms: int | None
+    speed: Range  # m/s
+    accel: Range  # m/s²
+    turn: Range  # rad/s
+    weights: Weights = Weights()
+    separation: bool | None = None  # None: the role's default
+    model: Discretization = Discretization.EXACT
+    sqp: SqpSettings = SqpSettings()
+    extends: str | None = None
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ms / 1000.0
+
+
+@dataclass(frozen=True)
+class Layer:
+    """A layer as one controller uses it: horizon and separation resolved."""
+
+    name: str
+    role: Role
+    period_ms: int
+    horizon: int
+    speed: Range
+    accel: Range
+    turn: Range
+    weights: Weights
+    separation: bool
+    model: Discretization
+    sqp: SqpSettings
+    definition: LayerDef = field(compare=False, repr=False)
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ms / 1000.0
+
+    @property
+    def lookahead_ms(self) -> int:
+        return self.period_ms * self.horizon
+
+    @property
+    def span(self) -> Span | None:
+        return self.definition.span
+
+    def span_of(self, key: str) -> Span | None:
+        return self.definition.spans.get(key, self.definition.span)
+
+
+class Target(StrEnum):
+    FINAL = "final"
+    NEXT = "next"
+
+
+@dataclass(frozen=True)
+class Setpoints:
+    count: int
+    every_ms: int
+    radius_m: float
+    target: Target = Target.FINAL
+    feedback: bool = False
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class SingleLevel:
+    name: str
+    layer: Layer
+    derived_from: str | None = None  # the bi-level controller this one was derived from
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    @property
+    def layers(self) -> tuple[Layer, ...]:
+        return (self.layer,)
+
+
+@dataclass(frozen=True)
+class BiLevel:
+    name: str
+    global_layer: Layer
+    local_layer: Layer
+    setpoints: Setpoints
+    derived_from: str | None = None
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    @property
+    def layers(self) -> tuple[Layer, ...]:
+        return (self.global_layer, self.local_layer)
+
+
+Controller = SingleLevel | BiLevel
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: str
+    source: str
+    settings: Settings
+    aircraft: tuple[Aircraft, ...]
+    forbidden: tuple[ForbiddenArea, ...]
+    layers: tuple[LayerDef, ...]
+    controllers: tuple[Controller, ...]
+
+    @property
+    def title(self) -> str:
+        return self.settings.title
+
+    def layer(self, name: str) -> LayerDef | None:
+        return next((layer for layer in self.layers if layer.name == name), None)
+
+    def controller(self, name: str) -> Controller | None:
+        return next((c for c in self.controllers if c.name == name), None)
+
+    def bilevel_controllers(self) -> tuple[BiLevel, ...]:
+        return tuple(c for c in self.controllers if isinstance(c, BiLevel))
+
+    def default_controller(self) -> Controller | None:
+        """``blc`` if defined, else the only controller."""
+        found = self.controller("blc")
+        if found is not None:
+            return found
+        return self.controllers[0] if len(self.controllers) == 1 else None
