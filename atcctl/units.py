@@ -42,6 +42,7 @@ UNITS: dict[str, Unit] = {
         Unit("km", Dimension.LENGTH, 1000.0),
         Unit("nm", Dimension.LENGTH, NAUTICAL_MILE_M),
         Unit("ft", Dimension.LENGTH, 0.3048),
+        Unit("ms", Dimension.TIME, 0.001),
         Unit("s", Dimension.TIME, 1.0),
         Unit("min", Dimension.TIME, 60.0),
         Unit("h", Dimension.TIME, 3600.0),

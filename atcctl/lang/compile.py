@@ -91,6 +91,7 @@ class _Compiler:
     source: str
     parsed: ParseResult
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    misspelt: set[tuple[str, str]] = field(default_factory=set)  # (owner, the key it meant)
 
     # --- reporting ---
 
@@ -197,7 +198,10 @@ class _Compiler:
         for s in body.settings:
             spec = keys.get(s.key)
             if spec is None:
-                self.unknown_setting(s, schema, owner)
+                guess = self.unknown_setting(s, schema, owner)
+                if guess is not None:
+                    # "hedding" already says "did you mean 'heading'": no "has no 'heading'" too
+                    self.misspelt.add((owner, guess))
                 continue
             if s.key in raw:
                 prev = raw[s.key]
@@ -235,12 +239,12 @@ class _Compiler:
                 raw[s.key] = s
         return raw
 
-    def unknown_setting(self, s: ast.Setting, schema: str, owner: str) -> None:
+    def unknown_setting(self, s: ast.Setting, schema: str, owner: str) -> str | None:
         keys = SCHEMAS[schema]
         guess = did_you_mean(s.key, keys)
         elsewhere = [k for k, sch in SCHEMAS.items() if s.key in sch and k != schema]
         if guess:
-            hint = f"did you mean '{guess}'?"
+            hint = ""
         elif elsewhere:
             hint = (
                 f"'{s.key}' is a setting of {' and '.join(elsewhere)}; {owner} takes "
@@ -251,13 +255,17 @@ class _Compiler:
         message = f"unknown setting '{s.key}' in {owner}"
         if guess:
             message += f" — did you mean '{guess}'?"
+            hint = f"replace '{s.key}' with '{guess}'"
         self.error("E102", message, s.key_span, hint)
+        return guess
 
     def require(
         self, raw: _Raw, keys: tuple[str, ...], schema: str, owner: str, span: Span
     ) -> bool:
         missing = [k for k in keys if k not in raw]
         for k in missing:
+            if (owner, k) in self.misspelt:
+                continue
             self.error(
                 "E108",
                 f"{owner} has no '{k}'",

@@ -80,13 +80,7 @@ def _lex(source: str, path: str, diagnostics: list[Diagnostic]) -> list[Token]:
         except UnexpectedCharacters as e:
             pos = int(e.pos_in_stream or 0)
             diagnostics.append(_lexical_error(text, pos, e.line, e.column, path))
-            # Blank the bad character (an unterminated string: the rest of its line), go on.
-            if text[pos] == '"':
-                newline = text.find("\n", pos)
-                end = newline if newline != -1 else len(text)
-            else:
-                end = pos + 1
-            text = text[:pos] + " " * (end - pos) + text[end:]
+            text = _repair(text, pos)
     diagnostics.append(
         Diagnostic(
             "E004",
@@ -97,6 +91,20 @@ def _lex(source: str, path: str, diagnostics: list[Diagnostic]) -> list[Token]:
         )
     )
     return []
+
+
+def _repair(text: str, pos: int) -> str:
+    """Make the bad character at ``pos`` harmless so lexing can go on, keeping every column."""
+    if text[pos] != '"':
+        return text[:pos] + " " + text[pos + 1 :]
+    # An unterminated title: close it before the line's last '{' when there is room for the
+    # quote (`scenario "Head-on {` becomes `scenario "Head-on"{`), else drop the rest of the line.
+    newline = text.find("\n", pos)
+    end = newline if newline != -1 else len(text)
+    brace = text.rfind("{", pos, end)
+    if brace > pos + 1 and text[brace - 1] == " ":
+        return text[: brace - 1] + '"' + text[brace:]
+    return text[:pos] + " " * (end - pos) + text[end:]
 
 
 _LOOKALIKES = {
@@ -212,34 +220,36 @@ def _split_blocks(
             )
             i += 1
             continue
-        if not (_is_block_start(tokens, i) or _looks_like_block(tokens, i)):
+        starts_block = tok.type == "NAME" and (
+            str(tok) in BLOCK_KINDS or _looks_like_block(tokens, i)
+        )
+        if not starts_block:
             diagnostics.append(_expected_block(tok, path))
             i += 1
             while i < n and not _is_block_start(tokens, i):
                 i += 1
             continue
-        # A block: its header runs to the first '{' (at most KIND NAME extends NAME).
+        # The header: KIND, then a name or a title, then optionally `extends NAME`.
         j = i + 1
-        while j < n and j <= i + 4 and tokens[j].type not in ("LBRACE", "RBRACE"):
-            if _is_block_start(tokens, j):
-                break
+        if j < n and tokens[j].type in ("NAME", "STRING"):
             j += 1
+        if j < n and tokens[j].type == "EXTENDS":
+            j += 2 if j + 1 < n and tokens[j + 1].type == "NAME" else 1
         if j >= n or tokens[j].type != "LBRACE":
-            last = tokens[min(j, n) - 1]
             found = tokens[j] if j < n else None
-            header = " ".join(str(t) for t in tokens[i : min(j, n)][:2])
+            header = " ".join(str(t) for t in tokens[i:j][:2])
             diagnostics.append(
                 Diagnostic(
-                    "E006",
+                    "E005",
                     Severity.ERROR,
                     f"expected '{{' after '{header}', found "
                     + (_describe(found) if found is not None else "the end of the file"),
-                    _span(found, path) if found is not None else _span(last, path),
+                    _span(found if found is not None else tokens[j - 1], path),
                     f"a block is written KIND NAME {{ settings }}, e.g. "
                     f"{BLOCK_EXAMPLES.get(str(tok), BLOCK_EXAMPLES['aircraft'])}",
                 )
             )
-            i = j if j < n and _is_block_start(tokens, j) else j + 1
+            i = j
             while i < n and not _is_block_start(tokens, i):
                 i += 1
             continue
@@ -395,14 +405,15 @@ def _example_for(key: str, block_kind: str) -> str | None:
 def _parse_block(chunk: list[Token], path: str) -> tuple[ast.Block | None, Diagnostic | None]:
     parser = _lark().parse_interactive("")
     prev: Token | None = None
+    before: Token | None = None
     kind = str(chunk[0])
     try:
         for tok in chunk:
             parser.feed_token(tok)
-            prev = tok
+            before, prev = prev, tok
         tree = parser.feed_eof(chunk[-1])  # type: ignore[no-untyped-call]
     except UnexpectedToken as e:
-        return None, _syntax_error(e, prev, kind, path)
+        return None, _syntax_error(e, prev, before, kind, path)
     except UnexpectedInput as e:  # pragma: no cover - the basic lexer ran already
         return None, Diagnostic("E001", Severity.ERROR, str(e).splitlines()[0], None, None)
     block_tree = tree.children[0] if isinstance(tree, Tree) else tree
@@ -410,11 +421,30 @@ def _parse_block(chunk: list[Token], path: str) -> tuple[ast.Block | None, Diagn
     return _Build(path).block(block_tree), None
 
 
-def _syntax_error(e: UnexpectedToken, prev: Token | None, kind: str, path: str) -> Diagnostic:
+def _syntax_error(
+    e: UnexpectedToken, prev: Token | None, before: Token | None, kind: str, path: str
+) -> Diagnostic:
     tok: Token = e.token
     accepts = e.interactive_parser.accepts() if e.interactive_parser else e.expected  # type: ignore[no-untyped-call]
     expected = {str(name) for name in accepts}
     phrase, hint = _expected_phrase(expected, prev, kind)
+    if (
+        prev is not None
+        and before is not None
+        and prev.type == "NAME"
+        and before.type == "NAME"
+        and str(before) in ALL_KEYS
+        and str(prev) in ALL_KEYS
+    ):
+        # `horizon` on a line of its own: the next setting's name was taken as its value.
+        example = _example_for(str(before), kind)
+        return Diagnostic(
+            "E001",
+            Severity.ERROR,
+            f"expected a value after '{before}', found the setting '{prev}'",
+            _span(prev, path),
+            f"write a value, e.g. {example}" if example else "write a value",
+        )
     if tok.type == "$END" or tok.line is None:
         span = _span(prev, path) if prev is not None else None
         found = "the end of the block"

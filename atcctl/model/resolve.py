@@ -69,13 +69,15 @@ def derive_controller(scenario: Scenario, name: str) -> Controller | None:
         return None
     blc = bilevels[0]
     n_aircraft = len(scenario.aircraft)
-    g, loc = blc.global_layer.definition, blc.local_layer.definition
+    g = blc.global_layer.definition
     if name == "blc":
         return replace(blc, name="blc", derived_from=blc.name)
     if name == "sl-rc":
-        layer = resolve_layer(g, Role.SINGLE, n_aircraft, blc.global_layer.horizon)
+        layer = replace(blc.global_layer, role=Role.SINGLE)
     elif name == "sl-dc":
-        layer = resolve_layer(loc, Role.SINGLE, n_aircraft, blc.local_layer.horizon)
+        # the local layer as the bi-level controller uses it (its horizon and its separation
+        # setting, off by default), only without setpoints
+        layer = replace(blc.local_layer, role=Role.SINGLE)
     else:  # sl-ac: the global layer at the local period with the global look-ahead (eq. 27)
         c_d = blc.local_layer.period_ms
         n_a = blc.global_layer.horizon * blc.global_layer.period_ms // c_d

@@ -1,0 +1,53 @@
+"""A file's full check, as ``atcctl lint`` runs it: read, compile, then the design rules."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
+from atcctl.lang.codes import LANG_CODES
+from atcctl.lang.compile import compile_source
+from atcctl.lang.source import read_source
+from atcctl.lint import RULE_INFOS, lint_scenario
+from atcctl.model.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class FileReport:
+    path: str
+    source: str
+    diagnostics: tuple[Diagnostic, ...]
+    scenario: Scenario | None  # None when the file has errors
+
+    @property
+    def errors(self) -> int:
+        return sum(d.is_error for d in self.diagnostics)
+
+    @property
+    def warnings(self) -> int:
+        return len(self.diagnostics) - self.errors
+
+
+def check_source(source: str, path: str) -> FileReport:
+    compiled = compile_source(source, path)
+    diagnostics = list(compiled.diagnostics)
+    scenario = compiled.scenario
+    if scenario is not None:
+        # The design rules need a whole model, so they run once the file compiles.
+        diagnostics += lint_scenario(scenario)
+        if any(d.is_error for d in diagnostics):
+            scenario = None
+    return FileReport(path, source, tuple(sorted(diagnostics, key=sort_key)), scenario)
+
+
+def check_file(path: Path | str) -> FileReport:
+    """Raises OSError when the file cannot be read at all."""
+    source, problems = read_source(path)
+    if source is None:
+        return FileReport(str(path), "", tuple(problems), None)
+    return check_source(source, str(path))
+
+
+def all_codes() -> dict[str, CodeInfo]:
+    return {info.code: info for info in (*LANG_CODES, *RULE_INFOS)}

@@ -1,0 +1,225 @@
+"""The compiler: LANGUAGE.md's examples and every example file compile to the right SI model."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from atcctl.lang.compile import compile_source
+from atcctl.model.resolve import derive_controller
+from atcctl.model.scenario import BiLevel, Discretization, Role, Scenario, SingleLevel, Target
+from tests.conftest import EXAMPLES, ROOT, SPEC
+
+FIXTURES = ROOT / "tests" / "fixtures"
+DEG = math.pi / 180
+
+
+def compiled(path: Path) -> Scenario:
+    result = compile_source(path.read_text(encoding="utf-8"), str(path))
+    assert result.scenario is not None, [d.message for d in result.diagnostics]
+    assert not [d for d in result.diagnostics if d.is_error]
+    return result.scenario
+
+
+def from_text(text: str) -> Scenario:
+    result = compile_source(text, "test.atc")
+    assert result.scenario is not None, [(d.code, d.message) for d in result.diagnostics]
+    return result.scenario
+
+
+def test_language_md_examples_are_the_fixtures() -> None:
+    """The fixtures are LANGUAGE.md's examples verbatim (checked whenever the spec is present)."""
+    spec = SPEC / "LANGUAGE.md"
+    if not spec.exists():
+        pytest.skip("../shared/spec is not beside this checkout")
+    blocks = [b for b in re.findall(r"```\n(.*?)```", spec.read_text(), re.S) if "controller" in b]
+    fixtures = [FIXTURES / "language_md_scenario1.atc", FIXTURES / "language_md_head_on.atc"]
+    assert [f.read_text() for f in fixtures] == blocks
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.atc")), ids=lambda p: p.name)
+def test_every_example_compiles(path: Path) -> None:
+    scenario = compiled(path)
+    assert scenario.aircraft and scenario.controllers
+
+
+def test_scenario1_si_values() -> None:
+    s = compiled(FIXTURES / "language_md_scenario1.atc")
+    assert s.title == "Scenario 1: static obstacle avoidance"
+    assert s.settings.duration_ms == 3 * 3600 * 1000
+    assert s.settings.step_ms == 1000
+    assert s.settings.separation_m == pytest.approx(9260.0)  # default 5 nm
+    (ac,) = s.aircraft
+    assert (ac.position.x, ac.position.y) == (0.0, 0.0)
+    assert ac.heading_rad == pytest.approx(math.pi / 2)
+    assert ac.speed_mps == 250.0
+    assert (ac.destination.x, ac.destination.y) == (2_500_000.0, 0.0)
+    row1_b = s.forbidden[1]
+    assert (row1_b.name, row1_b.center.x, row1_b.center.y) == ("row1_b", 400_000.0, -55_000.0)
+    assert row1_b.radius_m == 50_000.0
+    rough = s.layer("rough")
+    assert rough is not None
+    assert rough.period_ms == 240_000 and rough.horizon == 4
+    assert rough.speed.low == rough.speed.high == 250.0
+    assert rough.accel.low == rough.accel.high == 0.0
+    assert rough.turn.low == pytest.approx(-0.5 * DEG) and rough.turn.high == pytest.approx(
+        0.5 * DEG
+    )
+    assert rough.weights.destination == 1e-4 and rough.weights.turn == 0.0
+    assert rough.model is Discretization.EXACT
+
+
+def test_extends_inherits_then_overrides() -> None:
+    s = compiled(FIXTURES / "language_md_scenario1.atc")
+    detailed, accurate = s.layer("detailed"), s.layer("accurate")
+    assert detailed is not None and accurate is not None
+    assert (detailed.period_ms, detailed.horizon) == (60_000, 4)  # horizon 4 inherited
+    assert (accurate.period_ms, accurate.horizon) == (60_000, 16)
+    assert detailed.turn == accurate.turn and detailed.weights.destination == 1e-4
+
+
+def test_head_on_controllers_and_role_defaults() -> None:
+    s = compiled(FIXTURES / "language_md_head_on.atc")
+    assert s.settings.step_ms == 5000 and s.settings.duration_ms == 12 * 60 * 1000
+    assert s.settings.separation_m == pytest.approx(5 * 1852.0)
+    assert s.aircraft[1].heading_rad == pytest.approx(-math.pi / 2)
+    blc = s.controller("blc")
+    assert isinstance(blc, BiLevel)
+    assert blc.global_layer.role is Role.GLOBAL and blc.global_layer.separation
+    assert blc.local_layer.role is Role.LOCAL and not blc.local_layer.separation
+    assert blc.setpoints.count == 2 and blc.setpoints.radius_m == 2000.0
+    assert blc.setpoints.every_ms == 30_000  # default: the global period
+    assert blc.setpoints.target is Target.FINAL and not blc.setpoints.feedback
+    sep = s.controller("blc-sep")
+    assert isinstance(sep, BiLevel) and sep.local_layer.separation
+    sl_ac = s.controller("sl-ac")
+    assert isinstance(sl_ac, SingleLevel)
+    assert (sl_ac.layer.period_ms, sl_ac.layer.horizon) == (10_000, 24)
+    assert sl_ac.layer.separation  # single-level with two aircraft: on by default
+
+
+def test_units_to_si() -> None:
+    s = from_text(
+        """
+        scenario "units" { duration 90 min  step 0.5 s  separation 3 nm  arrival 2000 ft }
+        aircraft A { position (0 km, 12.5 nm) heading 0.5 rad speed 400 kt destination (1, 2) km }
+        forbidden F { center (10, 10) nm  radius 5 nm }
+        layer L { period 1 min  horizon 8  speed 700 .. 800 km/h  accel +-0.25 m/s^2
+                  turn -1 .. 2 deg/s }
+        controller c { layer L }
+        """
+    )
+    assert s.settings.duration_ms == 5_400_000 and s.settings.step_ms == 500
+    assert s.settings.separation_m == pytest.approx(5556.0)
+    assert s.settings.arrival_m == pytest.approx(609.6)
+    a = s.aircraft[0]
+    assert a.position.y == pytest.approx(23150.0) and a.heading_rad == 0.5
+    assert a.speed_mps == pytest.approx(400 * 1852 / 3600)
+    assert s.forbidden[0].radius_m == pytest.approx(9260.0)  # 5 nm
+    layer = s.layer("L")
+    assert layer is not None
+    assert layer.period_ms == 60_000
+    assert layer.speed.low == pytest.approx(700 / 3.6) and layer.speed.high == pytest.approx(
+        800 / 3.6
+    )
+    assert (layer.accel.low, layer.accel.high) == (-0.25, 0.25)
+    assert layer.turn.low == pytest.approx(-DEG) and layer.turn.high == pytest.approx(2 * DEG)
+
+
+def test_settings_on_one_line_and_semicolons() -> None:
+    s = from_text(
+        "aircraft A { position (0, 0) km; heading 90 deg; speed 200 m/s; destination (9, 0) km }\n"
+        "layer L { period 10 s; horizon 4 speed 200 m/s turn ±0.5 deg/s; model euler\n"
+        "  sqp { mode rti  tolerance 1e-8  max_iterations 5  qp piqp } }\n"
+        "controller c { layer L }"
+    )
+    layer = s.layer("L")
+    assert layer is not None and layer.horizon == 4 and layer.model is Discretization.EULER
+    assert (layer.sqp.mode.value, layer.sqp.tolerance, layer.sqp.max_iterations, layer.sqp.qp) == (
+        "rti",
+        1e-8,
+        5,
+        "piqp",
+    )
+
+
+def test_lookahead_and_automatic_local_horizon() -> None:
+    s = compiled(EXAMPLES / "scenario4_compute.atc")
+    blc = s.controller("blc")
+    assert isinstance(blc, BiLevel)
+    assert blc.global_layer.horizon * blc.global_layer.period_ms == 30 * 60 * 1000
+    # eq. 13: N_d = count · c_s / c_d
+    expected = blc.setpoints.count * blc.setpoints.every_ms // blc.local_layer.period_ms
+    assert blc.local_layer.horizon == expected
+
+
+def test_nested_blocks_merge_through_extends() -> None:
+    s = from_text(
+        "aircraft A { position (0, 0) km heading 90 deg speed 200 m/s destination (9, 0) km }\n"
+        "layer a { period 10 s horizon 4 speed 200 m/s turn ±0.5 deg/s\n"
+        "          weights { destination 1e-4 turn 3 } }\n"
+        "layer b extends a { weights { turn 10 } }\n"
+        "controller c { layer b }"
+    )
+    b = s.layer("b")
+    assert b is not None and (b.weights.destination, b.weights.turn) == (1e-4, 10.0)
+
+
+def test_derived_controllers() -> None:
+    s = from_text(
+        "aircraft A { position (0, 0) km heading 90 deg speed 200 m/s destination (99, 0) km }\n"
+        "aircraft B { position (0, 50) km heading 90 deg speed 200 m/s destination (99, 50) km }\n"
+        "layer r { period 30 s horizon 8 speed 200 m/s turn ±0.5 deg/s }\n"
+        "layer d { period 10 s speed 200 m/s turn ±0.5 deg/s }\n"
+        "controller mine { global r local d setpoints { count 2 radius 2 km } }\n"
+    )
+    own = derive_controller(s, "mine")
+    assert own is not None and own.derived_from is None
+    sl_ac = derive_controller(s, "sl-ac")
+    assert isinstance(sl_ac, SingleLevel) and sl_ac.derived_from == "mine"
+    assert (sl_ac.layer.period_ms, sl_ac.layer.horizon) == (10_000, 24)  # eq. 27: 8 · 30/10
+    assert sl_ac.layer.separation
+    sl_rc = derive_controller(s, "sl-rc")
+    assert isinstance(sl_rc, SingleLevel) and (sl_rc.layer.period_ms, sl_rc.layer.horizon) == (
+        30_000,
+        8,
+    )
+    sl_dc = derive_controller(s, "sl-dc")
+    assert isinstance(sl_dc, SingleLevel)
+    assert sl_dc.layer.horizon == 6 and not sl_dc.layer.separation  # as the local layer has it
+    blc = derive_controller(s, "blc")
+    assert isinstance(blc, BiLevel) and blc.derived_from == "mine"
+    assert derive_controller(s, "nonsense") is None
+
+
+FOUR_PROBLEMS = """\
+aircraft AC1 {
+    position (0, 0) km
+    hedding 90 deg
+    speed 200 m/s
+    destination (100, 0) km
+}
+layer rough {
+    period 30 km
+    horizon 8
+    speed 200 m/s;  turn ±0.5 deg/s
+layer detailed extends rough { period 10 s }
+controller blc { global rough  local detialed  setpoints { radius 2 km } }
+"""
+
+
+def test_four_problems_all_reported_with_positions() -> None:
+    result = compile_source(FOUR_PROBLEMS, "four.atc")
+    assert result.scenario is None
+    found = {(d.code, d.span.line, d.span.column) for d in result.diagnostics if d.span}
+    assert found == {
+        ("E102", 3, 5),  # hedding
+        ("E002", 7, 13),  # the '{' of layer rough is never closed
+        ("E103", 8, 15),  # 30 km for a period
+        ("E110", 12, 38),  # detialed
+    }
+    messages = " ".join(d.message for d in result.diagnostics)
+    assert "did you mean 'heading'" in messages and "did you mean 'detailed'" in messages

@@ -1,0 +1,110 @@
+from __future__ import annotations
+
+from atcctl.diagnostics import Severity
+from atcctl.lint.separation import check_local_separation, check_separation_sampling
+from tests.lint.conftest import Builder, layer_def
+
+
+def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
+    # Eq. 31: δ = 9.26 km, v = 200 m/s → c ≤ 23.15 s; rough runs at 30 s.
+    scenario = build.head_on()
+    [found] = check_separation_sampling(scenario)
+    assert (found.code, found.severity) == ("W230", Severity.WARNING)
+    # Eq. 34 with r_s = 2 km: √((9.26 + 4)² + 6²) = 14.55 km.
+    assert found.message == (
+        "layer rough checks separation every 30 s, more than δ/(2·v_max) = 23.1 s at 200 m/s "
+        "(eq. 31): aircraft can lose separation between samples; holding 9.26 km would need a "
+        "14.6 km constraint (eq. 34 with r_s = 2.00 km)"
+    )
+    # Shared by blc and blc-sep with the same setpoint radius: one diagnostic.
+    assert found.notes == ("in controllers blc, blc-sep",)
+    assert found.hint == (
+        "shorten the period of layer rough to at most 23.1 s, or enforce separation in a "
+        "faster layer"
+    )
+    assert found.span == layer_def(scenario, "rough").spans["period"]
+
+
+def test_single_level_margin_has_no_setpoint_radius(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 30, 8)  # separation on by default: single-level, 2 aircraft
+    [found] = check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
+    # √(9.26² + 6²) = 11.03 km.
+    assert found.message.endswith("holding 9.26 km would need a 11.0 km constraint (eq. 34)")
+
+
+def test_separation_sampled_fast_enough(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    fast = build.layer("fast", 23, 8)
+    scenario = build.scenario(ac, [], [build.single("sl", fast, 2)])
+    assert not list(check_separation_sampling(scenario))
+
+
+def test_separation_sampling_needs_two_aircraft(build: Builder) -> None:
+    rough = build.layer("rough", 30, 8, separation=True)
+    scenario = build.scenario([build.aircraft()], [], [build.single("sl", rough)])
+    assert not list(check_separation_sampling(scenario))
+
+
+def test_layer_without_separation_is_not_judged(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 30, 8, separation=False)
+    scenario = build.scenario(ac, [], [build.single("sl", rough, 2)])
+    assert not list(check_separation_sampling(scenario))
+
+
+def test_head_on_local_layer_without_separation(build: Builder) -> None:
+    # Scenario 7: eq. 32 δ_r = √(9.26² − 6²) = 7.05 km, eq. 33 δ_d = 7.05 − 4 = 3.05 km.
+    scenario = build.head_on()
+    [found] = check_local_separation(scenario)
+    assert (found.code, found.severity) == ("W231", Severity.WARNING)
+    assert found.message == (
+        "controller blc: local layer detailed does not enforce separation, so aircraft may "
+        "come within 3.05 km of each other (eq. 33: δ_d = δ_r − 2·r_s = 7.05 km − 2 × 2.00 km), "
+        "below the 9.26 km minimum"
+    )
+    blc = scenario.bilevel_controllers()[0]
+    assert found.span == blc.local_layer.span_of("separation")
+    assert found.hint is not None and "`separation on` in layer detailed" in found.hint
+    # blc-sep (scenario 8) has separation on its local layer: no warning for it.
+
+
+def test_local_separation_lost_entirely(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 30, 8)
+    local = build.layer("local", 10, None)
+    blc = build.bilevel("blc", rough, local, radius_km=5, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(ac, [], [blc]))
+    assert "may come arbitrarily close (eq. 33: δ_d = δ_r − 2·r_s = 7.05 km − 2 × 5.00 km ≤ 0)" in (
+        found.message
+    )
+
+
+def test_neither_level_enforces_separation(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 30, 8, separation=False)
+    local = build.layer("local", 10, None)
+    blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(ac, [], [blc]))
+    assert found.message == (
+        "controller blc: neither global layer rough nor local layer local enforces separation: "
+        "nothing keeps the aircraft 9.26 km apart"
+    )
+
+
+def test_local_separation_needs_two_aircraft(build: Builder) -> None:
+    rough = build.layer("rough", 30, 8)
+    local = build.layer("local", 10, None)
+    blc = build.bilevel("blc", rough, local, radius_km=2)
+    assert not list(check_local_separation(build.scenario([build.aircraft()], [], [blc])))
+
+
+def test_defaulted_local_separation_points_at_the_controller(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 20, 8)
+    local = build.layer("local", 10, None)  # separation defaults to off for a local layer
+    blc = build.bilevel("blc", rough, local, radius_km=1, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(ac, [], [blc]))
+    assert found.span == blc.spans["local"]
+    # 20 s at 200 m/s: δ_r = √(9.26² − 4²) = 8.35 km, δ_d = 6.35 km.
+    assert "within 6.35 km of each other" in found.message

@@ -1,0 +1,70 @@
+"""``atcctl lint``: exit codes, text and JSON output, --explain."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from atcctl.cli import app
+from tests.conftest import EXAMPLES
+
+runner = CliRunner()
+CORPUS = Path(__file__).parent / "corpus"
+
+
+def test_examples_lint_clean() -> None:
+    result = runner.invoke(app, ["lint", *map(str, sorted(EXAMPLES.glob("*.atc")))])
+    assert result.exit_code == 0, result.output
+    assert "7 files checked: 0 errors" in result.output
+
+
+def test_errors_exit_1_and_render_like_rustc() -> None:
+    result = runner.invoke(app, ["lint", str(CORPUS / "E102_unknown_setting.atc")])
+    assert result.exit_code == 1
+    assert "error[E102]: unknown setting 'hedding' in aircraft AC1" in result.output
+    assert f"--> {CORPUS / 'E102_unknown_setting.atc'}:3:5" in result.output
+    assert "    hedding     90 deg\n" in result.output and "^^^^^^^" in result.output
+    assert "help: replace 'hedding' with 'heading'" in result.output
+
+
+def test_warnings_alone_exit_0() -> None:
+    result = runner.invoke(app, ["lint", str(CORPUS / "W221_coarse_layer.atc")])
+    assert result.exit_code == 0 and "warning[W221]" in result.output
+
+
+def test_missing_file_is_a_usage_error() -> None:
+    result = runner.invoke(app, ["lint", "no/such/file.atc", str(EXAMPLES / "head_on.atc")])
+    assert result.exit_code == 2
+    assert "cannot read 'no/such/file.atc'" in result.output
+
+
+def test_no_files_is_a_usage_error() -> None:
+    assert runner.invoke(app, ["lint"]).exit_code == 2
+
+
+def test_json_format() -> None:
+    files = [str(CORPUS / "E104_missing_unit.atc"), str(EXAMPLES / "head_on.atc")]
+    result = runner.invoke(app, ["lint", "--format", "json", *files])
+    assert result.exit_code == 1
+    data = json.loads(result.output)
+    assert [f["path"] for f in data["files"]] == files
+    (d,) = data["files"][0]["diagnostics"]
+    assert d["code"] == "E104" and d["severity"] == "error"
+    assert d["message"] == "expected a unit after 250, e.g. m/s, kt or km/h"
+    assert d["span"] == {"path": files[0], "line": 4, "column": 17, "end_line": 4, "end_column": 20}
+    assert data["errors"] == 1 and data["warnings"] == data["files"][1]["warnings"] > 0
+
+
+def test_explain() -> None:
+    result = runner.invoke(app, ["lint", "--explain", "w221"])
+    assert result.exit_code == 0
+    assert "W221" in result.output and "eq. 28" in result.output
+    unknown = runner.invoke(app, ["lint", "--explain", "E999"])
+    assert unknown.exit_code == 2 and "unknown diagnostic code" in unknown.output
+
+
+def test_version() -> None:
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.output.startswith("atcctl ")
