@@ -269,14 +269,25 @@ def rollout(
     _check_last_axis("state0", s0, 4)
     if u.ndim < 2 or u.shape[-1] != 2:
         raise ValueError(f"inputs must have shape (..., N, 2); found shape {u.shape}")
-    n_steps = u.shape[-2]
+    h = _check_period(h)
     lead = np.broadcast_shapes(s0.shape[:-1], u.shape[:-2])
-    out = np.empty((*lead, n_steps + 1, 4))
-    out[..., 0, :] = s0
-    # Each step is vectorized over aircraft; the recursion over steps is inherently sequential.
-    for k in range(n_steps):
-        out[..., k + 1, :] = step(out[..., k, :], u[..., k, :], h, method, wind)
-    return out
+    s0 = np.broadcast_to(s0, (*lead, 4))
+    u = np.broadcast_to(u, (*lead, *u.shape[-2:]))
+    w = np.broadcast_to(_as_float(wind), (*lead, 2))
+    # v and φ are integrals of the held inputs, so the whole sequence is one cumulative sum (in
+    # the same order as stepping, so the result equals repeated `step` to the last bit); each
+    # step's displacement then depends only on its own (v, φ, α, β): one vectorized call.
+    v = np.cumsum(np.concatenate([s0[..., None, _V], u[..., 0] * h], axis=-1), axis=-1)
+    phi = np.cumsum(np.concatenate([s0[..., None, _PHI], u[..., 1] * h], axis=-1), axis=-1)
+    if method is Discretization.EULER:
+        dx = h * v[..., :-1] * np.sin(phi[..., :-1])
+        dy = h * v[..., :-1] * np.cos(phi[..., :-1])
+    else:
+        dq = _exact_displacement(v[..., :-1], phi[..., :-1], u[..., 0], u[..., 1], h)
+        dx, dy = dq.imag, dq.real
+    x = np.cumsum(np.concatenate([s0[..., None, _X], dx + w[..., None, 0] * h], axis=-1), axis=-1)
+    y = np.cumsum(np.concatenate([s0[..., None, _Y], dy + w[..., None, 1] * h], axis=-1), axis=-1)
+    return np.stack([x, y, v, phi], axis=-1)
 
 
 def position_at(

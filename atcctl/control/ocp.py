@@ -1,0 +1,498 @@
+"""One layer's optimal-control problem (CONTROL.md "One layer = one MPC") and its QP at an iterate.
+
+Decision variables: the inputs ``U`` (n aircraft, N steps, 2) of every aircraft the layer controls;
+the states follow by rollout. Cost, per aircraft j:
+
+    J = W_f ‖p_j(N) − target_j‖ + W_α1 Σ|Δα| + W_β1 Σ|Δβ| + W_α2 Σ|α| + W_β2 Σ|β|
+
+(turn rates in deg/s, as the thesis's weights are), subject to input bounds, speed bounds, the
+forbidden circles, pairwise separation (when the layer has it) and setpoint circles at given steps.
+
+The QP is built in multiple-shooting form (input and state steps, the linearized dynamics as
+equality rows), sparse, in scaled variables (km, 10 m/s, rad; inputs by their bounds) so that the
+backends see numbers of order one. The L1 terms are exact through slack variables. Rows for
+circles and pairs are pruned once per solve by reachability: a circle or a pair that cannot come
+within reach before step k gets no row at step k.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from atcctl.control.qp import Qp
+from atcctl.model import dynamics
+from atcctl.model.scenario import Discretization, Weights
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+DEG = math.pi / 180.0
+LENGTH_SCALE = 1000.0  # m: positions and geometric rows are in km inside the QP
+SPEED_SCALE = 10.0  # m/s
+HEADING_SCALE = 1.0  # rad
+STATE_SCALE = np.array([LENGTH_SCALE, LENGTH_SCALE, SPEED_SCALE, HEADING_SCALE])
+MIN_TERMINAL_DISTANCE = 1.0  # m: below it the norm's Hessian is capped (the cost stays exact)
+INPUT_REGULARIZATION = 1e-9  # on the scaled input steps, for a strictly convex QP
+
+
+@dataclass(frozen=True)
+class Ocp:
+    """The data of one solve. Arrays are SI; ``x0`` (n, 4), ``targets`` (n, 2)."""
+
+    horizon: int
+    period_s: float
+    method: Discretization
+    u_min: Array  # (2,) α [m/s²], β [rad/s]
+    u_max: Array
+    v_min: float
+    v_max: float
+    weights: Weights
+    x0: Array
+    targets: Array
+    u_prev: Array  # (n, 2): the inputs applied in the previous period (eq. 6's α_{-1}, β_{-1})
+    centers: Array = field(default_factory=lambda: np.zeros((0, 2)))  # (m, 2)
+    radii: Array = field(default_factory=lambda: np.zeros(0))  # (m,)
+    separation_m: float | None = None
+    # setpoint circles: the plan of aircraft sp_aircraft[i] at state index sp_step[i] (1..N)
+    sp_aircraft: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    sp_step: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    sp_center: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    sp_radius: Array = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        n = self.x0.shape[0]
+        if self.x0.shape != (n, 4) or self.targets.shape != (n, 2) or self.u_prev.shape != (n, 2):
+            raise ValueError(
+                f"expected x0 (n, 4), targets (n, 2), u_prev (n, 2); found {self.x0.shape}, "
+                f"{self.targets.shape}, {self.u_prev.shape}"
+            )
+        if self.horizon < 1 or self.period_s <= 0:
+            raise ValueError(
+                f"expected horizon ≥ 1 and period > 0, found {self.horizon}, {self.period_s}"
+            )
+        if np.any(self.sp_step < 1) or np.any(self.sp_step > self.horizon):
+            raise ValueError(f"setpoint steps must lie in 1..{self.horizon}, found {self.sp_step}")
+
+    @property
+    def n_aircraft(self) -> int:
+        return int(self.x0.shape[0])
+
+    @property
+    def free(self) -> NDArray[np.bool_]:
+        """Which inputs are decision variables (a range with low == high fixes the input)."""
+        return np.asarray(self.u_max > self.u_min)
+
+    @property
+    def input_scale(self) -> Array:
+        return np.maximum(np.maximum(np.abs(self.u_min), np.abs(self.u_max)), [1e-3, 1e-4])
+
+    @property
+    def objective_scale(self) -> float:
+        """Divides the cost so that its gradient is of order one in the scaled variables."""
+        w = self.weights
+        s = self.input_scale
+        size = (
+            w.destination * LENGTH_SCALE
+            + (w.accel + w.accel_change) * s[0]
+            + (w.turn + w.turn_change) * s[1] / DEG
+        )
+        return 1.0 / size if size > 0 else 1.0
+
+    def clip(self, inputs: Array) -> Array:
+        return np.clip(inputs, self.u_min, self.u_max)
+
+    def rollout(self, inputs: Array) -> Array:
+        return dynamics.rollout(self.x0, inputs, self.period_s, self.method)
+
+    def cost(self, inputs: Array, states: Array) -> float:
+        """The exact cost J (unscaled)."""
+        w = self.weights
+        terminal = np.linalg.norm(states[:, -1, :2] - self.targets, axis=1)
+        total = w.destination * float(terminal.sum())
+        per_unit = np.array([1.0, 1.0 / DEG])  # weights apply to m/s² and deg/s
+        change = np.diff(np.concatenate([self.u_prev[:, None, :], inputs], axis=1), axis=1)
+        abs_sum = (np.abs(inputs) * per_unit).sum(axis=(0, 1))
+        change_sum = (np.abs(change) * per_unit).sum(axis=(0, 1))
+        total += w.accel * abs_sum[0] + w.turn * abs_sum[1]
+        total += w.accel_change * change_sum[0] + w.turn_change * change_sum[1]
+        return float(total)
+
+    def violation_terms(self, states: Array) -> dict[str, Array]:
+        """Every constraint's violation (≥ 0) on a rolled-out plan, in m (geometry) and m/s."""
+        out: dict[str, Array] = {}
+        p = states[:, 1:, :2]
+        if self.free[0]:
+            v = states[:, 1:, 2]
+            out["speed"] = np.maximum(0.0, np.maximum(v - self.v_max, self.v_min - v))
+        if self.radii.size:
+            d = np.linalg.norm(p[:, :, None, :] - self.centers, axis=-1)
+            out["forbidden"] = np.maximum(0.0, self.radii - d)
+        if self.separation_m is not None and self.n_aircraft > 1:
+            i, j = np.triu_indices(self.n_aircraft, 1)
+            out["separation"] = np.maximum(
+                0.0, self.separation_m - np.linalg.norm(p[i] - p[j], axis=-1)
+            )
+        if self.sp_step.size:
+            q = states[self.sp_aircraft, self.sp_step, :2]
+            out["setpoints"] = np.maximum(
+                0.0, np.linalg.norm(q - self.sp_center, axis=1) - self.sp_radius
+            )
+        return out
+
+    def violation(self, states: Array) -> float:
+        """The largest violation of a rolled-out plan, SI (m or m/s)."""
+        terms = self.violation_terms(states)
+        return max((float(t.max()) for t in terms.values() if t.size), default=0.0)
+
+    def scaled_violation_sum(self, states: Array) -> float:
+        """The ℓ1 violation in the QP's row units (km, 10 m/s): the merit function's penalty."""
+        total = 0.0
+        for name, t in self.violation_terms(states).items():
+            total += float(t.sum()) / (SPEED_SCALE if name == "speed" else LENGTH_SCALE)
+        return total
+
+    def adjoint_costates(self, inputs: Array, states: Array) -> Array:
+        """Costates of the scaled cost alone (n, N, 4): the first iterate's Hessian weights,
+        before any QP has given multipliers."""
+        n, big_n = self.n_aircraft, self.horizon
+        _, a, _ = dynamics.step_jacobians(states[:, :-1], inputs, self.period_s, self.method)
+        lam = np.zeros((n, big_n, 4))
+        d = states[:, -1, :2] - self.targets
+        norm = np.maximum(np.linalg.norm(d, axis=1), MIN_TERMINAL_DISTANCE)
+        lam[:, -1, :2] = self.objective_scale * self.weights.destination * d / norm[:, None]
+        for k in range(big_n - 1, 0, -1):
+            lam[:, k - 1] = np.einsum("nij,ni->nj", a[:, k], lam[:, k])
+        return lam
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """Pruned geometric rows, fixed for one solve: which (aircraft, step, circle) and
+    (pair, step) combinations can be active."""
+
+    c_ac: IntArray
+    c_step: IntArray  # state index 1..N
+    c_area: IntArray
+    s_i: IntArray
+    s_j: IntArray
+    s_step: IntArray
+
+
+def _prune(ocp: Ocp) -> _Rows:
+    n, big_n, h = ocp.n_aircraft, ocp.horizon, ocp.period_s
+    reach_speed = np.maximum(ocp.x0[:, 2], ocp.v_max)  # (n,)
+    t = h * np.arange(1, big_n + 1)  # time of state k
+    empty = np.zeros(0, dtype=np.int64)
+    c_ac = c_step = c_area = empty
+    if ocp.radii.size:
+        gap = np.linalg.norm(ocp.x0[:, None, :2] - ocp.centers, axis=-1) - ocp.radii  # (n, m)
+        reach = reach_speed[:, None, None] * t[None, :, None]  # (n, N, 1)
+        ac, k, area = np.nonzero(gap[:, None, :] <= reach)
+        c_ac, c_step, c_area = ac.astype(np.int64), (k + 1).astype(np.int64), area.astype(np.int64)
+    s_i = s_j = s_step = empty
+    if ocp.separation_m is not None and n > 1:
+        i, j = np.triu_indices(n, 1)
+        gap = np.linalg.norm(ocp.x0[i, :2] - ocp.x0[j, :2], axis=1) - ocp.separation_m
+        reach = (reach_speed[i] + reach_speed[j])[:, None] * t[None, :]
+        pair, k = np.nonzero(gap[:, None] <= reach)
+        s_i, s_j, s_step = (
+            i[pair].astype(np.int64),
+            j[pair].astype(np.int64),
+            (k + 1).astype(np.int64),
+        )
+    return _Rows(c_ac, c_step, c_area, s_i, s_j, s_step)
+
+
+def _unit(d: Array, fallback: Array) -> tuple[Array, Array]:
+    """Unit vectors of d (..., 2) and their norms; where d is exactly zero, ``fallback``."""
+    norm = np.linalg.norm(d, axis=-1)
+    safe = norm > 1e-9
+    unit = np.where(safe[..., None], d / np.where(safe, norm, 1.0)[..., None], fallback)
+    return unit, norm
+
+
+def _right_of(heading: Array) -> Array:
+    """The unit vector to the right of a heading (clockwise from north): ties turn right."""
+    return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+
+
+@dataclass
+class _Triplets:
+    rows: list[IntArray] = field(default_factory=list)
+    cols: list[IntArray] = field(default_factory=list)
+    vals: list[Array] = field(default_factory=list)
+
+    def add(self, rows: IntArray, cols: IntArray, vals: Array | float) -> None:
+        rows, cols, vals = np.broadcast_arrays(rows, cols, vals)
+        self.rows.append(rows.ravel())
+        self.cols.append(cols.ravel())
+        self.vals.append(vals.ravel().astype(float))
+
+    def matrix(self, shape: tuple[int, int]) -> sp.csc_matrix:
+        if not self.rows:
+            return sp.csc_matrix(shape)
+        return sp.csc_matrix(
+            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
+            shape=shape,
+        )
+
+
+class _L1Term(NamedTuple):
+    """One exact L1 cost term, W·Σ|u_c| or W·Σ|Δu_c|, carried by slack variables."""
+
+    input: int  # 0: α, 1: β
+    change: bool  # on Δu instead of u
+    weight: float
+    unit: float  # 1 for m/s², 1/DEG for deg/s
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Column indices of the QP's variables."""
+
+    du: IntArray  # (n, N, nf)
+    dx: IntArray  # (n, N, 4): state k+1
+    slack: IntArray  # (terms, n, N)
+    n_vars: int  # without elastic slacks
+
+
+class QpBuilder:
+    """Builds the QP of one solve at each SQP iterate. The pruned rows and the column layout are
+    fixed for the solve; only values change between iterations."""
+
+    def __init__(self, ocp: Ocp) -> None:
+        self.ocp = ocp
+        n, big_n = ocp.n_aircraft, ocp.horizon
+        self.free_idx = np.flatnonzero(ocp.free)
+        nf = self.free_idx.size
+        self.su = ocp.input_scale[self.free_idx]
+        w = ocp.weights
+        # L1 terms with a weight, on free inputs only
+        terms: list[_L1Term] = []
+        for c, (w_abs, w_change, unit) in enumerate(
+            ((w.accel, w.accel_change, 1.0), (w.turn, w.turn_change, 1.0 / DEG))
+        ):
+            if not ocp.free[c]:
+                continue
+            if w_abs > 0:
+                terms.append(_L1Term(c, False, w_abs, unit))
+            if w_change > 0:
+                terms.append(_L1Term(c, True, w_change, unit))
+        self.terms = terms
+        nu, nx = n * big_n * nf, n * big_n * 4
+        du = np.arange(nu, dtype=np.int64).reshape(n, big_n, nf)
+        dx = nu + np.arange(nx, dtype=np.int64).reshape(n, big_n, 4)
+        slack = (
+            nu
+            + nx
+            + np.arange(len(terms) * n * big_n, dtype=np.int64).reshape(len(terms), n, big_n)
+        )
+        self.layout = Layout(du, dx, slack, nu + nx + slack.size)
+        self.rows = _prune(ocp)
+        self.obj = ocp.objective_scale
+
+    # --- the QP ---
+
+    def build(self, inputs: Array, states: Array, costates: Array, elastic: float | None) -> Qp:
+        """The QP at (inputs, states) with the dynamics' curvature weighted by ``costates``
+        (n, N, 4); with ``elastic`` = ρ, every inequality row gets a slack penalized by ρ."""
+        ocp, lay = self.ocp, self.layout
+        n, big_n, h = ocp.n_aircraft, ocp.horizon, ocp.period_s
+        nf = self.free_idx.size
+        nv = lay.n_vars
+        sx = STATE_SCALE
+        su = self.su
+
+        _, a, b = dynamics.step_jacobians(states[:, :-1], inputs, h, ocp.method)
+        # --- equality rows: dx_{k+1} − Ã_k dx_k − B̃_k du_k = 0, scaled by the state scale ---
+        eq = _Triplets()
+        row = (np.arange(n * big_n * 4, dtype=np.int64)).reshape(n, big_n, 4)
+        eq.add(row, lay.dx, np.ones((n, big_n, 4)))
+        a_s = a / sx[:, None] * sx[None, :]  # Sx⁻¹ A Sx
+        eq.add(row[:, 1:, :, None], lay.dx[:, :-1, None, :], -a_s[:, 1:])
+        if nf:
+            b_s = b[..., self.free_idx] / sx[:, None] * su[None, :]
+            eq.add(row[:, :, :, None], lay.du[:, :, None, :], -b_s)
+        n_eq = n * big_n * 4
+
+        # --- inequality rows G d ≤ h ---
+        g = _Triplets()
+        rhs: list[Array] = []
+        soft: list[IntArray] = []  # the rows an elastic solve may violate at a price
+        n_rows = 0
+
+        def block(rows_in_block: int, is_soft: bool) -> IntArray:
+            nonlocal n_rows
+            r = np.arange(n_rows, n_rows + rows_in_block, dtype=np.int64)
+            n_rows += rows_in_block
+            if is_soft:
+                soft.append(r)
+            return r
+
+        # speed bounds on v_{k+1}, when acceleration is a decision variable
+        if ocp.free[0]:
+            v = states[:, 1:, 2].ravel()
+            cols = lay.dx[:, :, 2].ravel()
+            r = block(2 * v.size, True)
+            g.add(r[: v.size], cols, np.ones(v.size))
+            g.add(r[v.size :], cols, -np.ones(v.size))
+            rhs += [(ocp.v_max - v) / SPEED_SCALE, (v - ocp.v_min) / SPEED_SCALE]
+        # forbidden circles: −n·dp ≤ (‖p̄ − c‖ − R) / L
+        rows = self.rows
+        if rows.c_ac.size:
+            p = states[rows.c_ac, rows.c_step, :2]
+            nrm, dist = _unit(
+                p - ocp.centers[rows.c_area], _right_of(states[rows.c_ac, rows.c_step, 3])
+            )
+            r = block(rows.c_ac.size, True)
+            cols = lay.dx[rows.c_ac, rows.c_step - 1, :2]
+            g.add(r[:, None], cols, -nrm)
+            rhs.append((dist - ocp.radii[rows.c_area]) / LENGTH_SCALE)
+        # separation: −n·(dp_i − dp_j) ≤ (‖p̄_i − p̄_j‖ − δ) / L
+        if rows.s_i.size:
+            assert ocp.separation_m is not None
+            pi = states[rows.s_i, rows.s_step, :2]
+            pj = states[rows.s_j, rows.s_step, :2]
+            nrm, dist = _unit(pi - pj, _right_of(states[rows.s_i, rows.s_step, 3]))
+            r = block(rows.s_i.size, True)
+            g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
+            g.add(r[:, None], lay.dx[rows.s_j, rows.s_step - 1, :2], nrm)
+            rhs.append((dist - ocp.separation_m) / LENGTH_SCALE)
+        # setpoint circles (convex): n·dp ≤ (r − ‖p̄ − s‖) / L
+        if ocp.sp_step.size:
+            p = states[ocp.sp_aircraft, ocp.sp_step, :2]
+            nrm, dist = _unit(p - ocp.sp_center, np.array([1.0, 0.0]))
+            r = block(ocp.sp_step.size, True)
+            g.add(r[:, None], lay.dx[ocp.sp_aircraft, ocp.sp_step - 1, :2], nrm)
+            rhs.append((ocp.sp_radius - dist) / LENGTH_SCALE)
+        # L1 slacks: ±unit·(u + su·du) − s ≤ ∓unit·ū  (and the same on the change Δu)
+        for t, (c, is_change, _w, unit) in enumerate(self.terms):
+            fi = int(np.flatnonzero(self.free_idx == c)[0])
+            ubar = inputs[:, :, c]
+            cols_u = lay.du[:, :, fi]
+            value = ubar.copy()
+            if is_change:
+                value = ubar - np.concatenate([ocp.u_prev[:, None, c], ubar[:, :-1]], axis=1)
+            for sign in (1.0, -1.0):
+                r = block(n * big_n, False).reshape(n, big_n)
+                g.add(r, cols_u, sign * unit * su[fi])
+                if is_change:
+                    g.add(r[:, 1:], cols_u[:, :-1], -sign * unit * su[fi])
+                g.add(r, lay.slack[t], -1.0)
+                rhs.append((-sign * unit * value).ravel())
+
+        # --- objective ---
+        q = np.zeros(nv)
+        p_mat = _Triplets()
+        obj = self.obj
+        w_f = ocp.weights.destination
+        if w_f > 0:
+            d = states[:, -1, :2] - ocp.targets
+            unit_d, norm = _unit(d, np.array([1.0, 0.0]))
+            cols = lay.dx[:, -1, :2]
+            q[cols] += obj * w_f * LENGTH_SCALE * unit_d
+            hess = (np.eye(2) - unit_d[:, :, None] * unit_d[:, None, :]) / np.maximum(
+                norm, MIN_TERMINAL_DISTANCE
+            )[:, None, None]
+            p_mat.add(cols[:, :, None], cols[:, None, :], obj * w_f * LENGTH_SCALE**2 * hess)
+        for t, term in enumerate(self.terms):
+            q[lay.slack[t]] = obj * term.weight
+        self._dynamics_curvature(inputs, states, costates, p_mat)
+        if nf:
+            p_mat.add(lay.du.ravel(), lay.du.ravel(), INPUT_REGULARIZATION)
+
+        lb = np.full(nv, -np.inf)
+        ub = np.full(nv, np.inf)
+        if nf:
+            u_free = inputs[:, :, self.free_idx]
+            lb[lay.du] = (ocp.u_min[self.free_idx] - u_free) / su
+            ub[lay.du] = (ocp.u_max[self.free_idx] - u_free) / su
+        lb[lay.slack] = 0.0
+
+        n_total = nv
+        h_vec = np.concatenate(rhs) if rhs else np.zeros(0)
+        if elastic is not None:
+            soft_rows = np.concatenate(soft) if soft else np.zeros(0, dtype=np.int64)
+            e_cols = nv + np.arange(soft_rows.size, dtype=np.int64)
+            g.add(soft_rows, e_cols, -1.0)
+            n_total = nv + soft_rows.size
+            q = np.concatenate([q, np.full(soft_rows.size, elastic)])
+            lb = np.concatenate([lb, np.zeros(soft_rows.size)])
+            ub = np.concatenate([ub, np.full(soft_rows.size, np.inf)])
+        p_full = p_mat.matrix((n_total, n_total))
+        p_full = (p_full + p_full.T) * 0.5
+        return Qp(
+            P=sp.csc_matrix(p_full),
+            q=q,
+            G=g.matrix((n_rows, n_total)),
+            h=h_vec,
+            A=eq.matrix((n_eq, n_total)),
+            b=np.zeros(n_eq),
+            lb=lb,
+            ub=ub,
+        )
+
+    def _dynamics_curvature(
+        self, inputs: Array, states: Array, costates: Array, p_mat: _Triplets
+    ) -> None:
+        """Σ_k λ_kᵀ ∇²f_k over (x_k, u_k), each block clipped to PSD (the prototype's finding:
+        without the dynamics' curvature the SQP does not converge)."""
+        ocp, lay = self.ocp, self.layout
+        nf = self.free_idx.size
+        if nf == 0:
+            return
+        hess = dynamics.step_hessian_weighted(
+            states[:, :-1], inputs, ocp.period_s, ocp.method, costates
+        )  # (n, N, 6, 6) physical
+        scale = np.concatenate([STATE_SCALE, ocp.input_scale])
+        hess = hess * scale[:, None] * scale[None, :]
+        keep = np.concatenate([np.arange(4), 4 + self.free_idx])
+        hess = hess[..., keep[:, None], keep[None, :]]
+        # step 0: x_0 is fixed, only the input block remains
+        h0 = _clip_psd(hess[:, 0, 4:, 4:])
+        c0 = lay.du[:, 0, :]
+        p_mat.add(c0[:, :, None], c0[:, None, :], h0)
+        if ocp.horizon > 1:
+            hk = _clip_psd(hess[:, 1:])
+            cols = np.concatenate([lay.dx[:, :-1, :], lay.du[:, 1:, :]], axis=-1)
+            p_mat.add(cols[..., :, None], cols[..., None, :], hk)
+
+    def step_inputs(self, x: Array) -> Array:
+        """The input step (n, N, 2) in SI from a QP solution."""
+        ocp, lay = self.ocp, self.layout
+        du = np.zeros((ocp.n_aircraft, ocp.horizon, 2))
+        if self.free_idx.size:
+            du[:, :, self.free_idx] = x[lay.du] * self.su
+        return du
+
+    def model_decrease(self, x: Array, inputs: Array, states: Array) -> float:
+        """Predicted change of the scaled cost's linear model (gradient and L1 slacks) along the
+        QP step: the directional derivative the line search compares against (≤ 0)."""
+        ocp, lay = self.ocp, self.layout
+        change = 0.0
+        w_f = ocp.weights.destination
+        if w_f > 0:
+            d = states[:, -1, :2] - ocp.targets
+            unit_d, _ = _unit(d, np.array([1.0, 0.0]))
+            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * x[lay.dx[:, -1, :2]]))
+        for t, (c, is_change, weight, unit) in enumerate(self.terms):
+            old = inputs[:, :, c]
+            if is_change:
+                old = old - np.concatenate([ocp.u_prev[:, None, c], old[:, :-1]], axis=1)
+            change += float(self.obj * weight * np.sum(x[lay.slack[t]] - unit * np.abs(old)))
+        return change
+
+
+def _clip_psd(blocks: Array) -> Array:
+    """Each symmetric block (..., k, k) with its negative eigenvalues set to zero."""
+    sym = 0.5 * (blocks + np.swapaxes(blocks, -1, -2))
+    vals, vecs = np.linalg.eigh(sym)
+    vals = np.maximum(vals, 0.0)
+    clipped: Array = np.einsum("...ij,...j,...kj->...ik", vecs, vals, vecs)
+    return clipped

@@ -1,0 +1,194 @@
+"""The QP backends, through qpsolvers: one small registry instead of a stub per solver.
+
+Each backend has its qpsolvers name, the settings that make it accurate enough for SQP, and
+whether it takes box bounds natively. Clarabel does not: qpsolvers turns every bound, infinite
+ones too, into a constraint row, so for it only the finite bounds become rows here.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+class QpBackendError(Exception):
+    """A QP backend that cannot be used; the message names the cause and the fix."""
+
+
+@dataclass(frozen=True)
+class Backend:
+    name: str
+    native_bounds: bool
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+BACKENDS: dict[str, Backend] = {
+    b.name: b
+    for b in (
+        Backend("piqp", True, {"eps_abs": 1e-9, "eps_rel": 1e-10, "backend": "sparse"}),
+        # faer, Clarabel's default linear solver, was 6x slower than qdldl on our QPs.
+        Backend(
+            "clarabel",
+            False,
+            {
+                "direct_solve_method": "qdldl",
+                "tol_gap_abs": 1e-9,
+                "tol_gap_rel": 1e-9,
+                "tol_feas": 1e-9,
+            },
+        ),
+        Backend(
+            "osqp", True, {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100_000}
+        ),
+        Backend("proxqp", True, {"eps_abs": 1e-9, "backend": "sparse"}),
+        Backend("highs", True, {}),
+        Backend("daqp", True, {}),
+        Backend("cvxopt", False, {}),
+        Backend("ecos", False, {}),
+        Backend("scs", True, {"eps_abs": 1e-9, "eps_rel": 1e-9}),
+        Backend("quadprog", False, {}),
+        Backend("qpalm", True, {}),
+        Backend("gurobi", True, {}),
+        Backend("mosek", True, {}),
+    )
+}
+
+# Measured in benchmarks/sqp.py (see the issue note): piqp was faster at equal accuracy.
+DEFAULT_BACKEND = "piqp"
+FALLBACK_BACKEND = "clarabel"
+
+
+def installed_backends() -> list[str]:
+    return list(qpsolvers.available_solvers)
+
+
+def check_backend(name: str) -> Backend:
+    """The backend ``name``, or QpBackendError saying how to get it."""
+    if name not in qpsolvers.available_solvers:
+        if name in qpsolvers.solvers.__all__ or name in BACKENDS:
+            raise QpBackendError(
+                f"QP backend '{name}' does not seem to be installed: pip install qpsolvers[{name}]"
+                f" (installed: {', '.join(installed_backends())})"
+            )
+        raise QpBackendError(
+            f"unknown QP backend '{name}': qpsolvers backends installed here are "
+            + ", ".join(installed_backends())
+        )
+    return BACKENDS.get(name, Backend(name, True))
+
+
+@dataclass(frozen=True)
+class Qp:
+    """minimize ½ xᵀPx + qᵀx  s.t.  Gx ≤ h,  Ax = b,  lb ≤ x ≤ ub (infinite bounds allowed)."""
+
+    P: sp.csc_matrix
+    q: Array
+    G: sp.csc_matrix
+    h: Array
+    A: sp.csc_matrix
+    b: Array
+    lb: Array
+    ub: Array
+
+
+@dataclass(frozen=True)
+class QpResult:
+    found: bool
+    x: Array
+    y: Array  # equality multipliers
+    z: Array  # inequality multipliers (≥ 0)
+    z_box: Array  # bound multipliers: > 0 at an upper bound, < 0 at a lower one
+    backend: str
+    solve_time: float
+
+
+def _solve_with(backend: Backend, qp: Qp) -> QpResult:
+    n = qp.q.shape[0]
+    G, h, lb, ub = qp.G, qp.h, qp.lb, qp.ub
+    box_rows: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None
+    if not backend.native_bounds:
+        # Only the finite bounds become rows: an infinite one is no constraint at all.
+        upper = np.flatnonzero(np.isfinite(ub))
+        lower = np.flatnonzero(np.isfinite(lb))
+        eye = sp.identity(n, format="csr")
+        G = sp.vstack([G, eye[upper], -eye[lower]], format="csc")
+        h = np.concatenate([h, ub[upper], -lb[lower]])
+        box_rows = (upper, lower)
+    problem = qpsolvers.Problem(
+        qp.P,
+        qp.q,
+        G,
+        h,
+        qp.A,
+        qp.b,
+        lb if backend.native_bounds else None,
+        ub if backend.native_bounds else None,
+    )
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a failed solve is reported through the result
+        try:
+            solution = qpsolvers.solve_problem(problem, solver=backend.name, **backend.settings)
+        except Exception:
+            return QpResult(
+                False,
+                np.zeros(n),
+                np.zeros(0),
+                np.zeros(0),
+                np.zeros(n),
+                backend.name,
+                time.perf_counter() - start,
+            )
+    elapsed = time.perf_counter() - start
+    found = (
+        bool(solution.found) and solution.x is not None and bool(np.all(np.isfinite(solution.x)))
+    )
+    if not found:
+        return QpResult(
+            False, np.zeros(n), np.zeros(0), np.zeros(0), np.zeros(n), backend.name, elapsed
+        )
+    x = np.asarray(solution.x, dtype=float)
+    y = np.asarray(solution.y if solution.y is not None else np.zeros(qp.b.shape[0]), dtype=float)
+    z_all = np.asarray(solution.z if solution.z is not None else np.zeros(G.shape[0]), dtype=float)
+    if box_rows is None:
+        z = z_all
+        z_box = np.asarray(
+            solution.z_box if solution.z_box is not None and solution.z_box.size else np.zeros(n),
+            dtype=float,
+        )
+    else:
+        m = qp.h.shape[0]
+        upper, lower = box_rows
+        z = z_all[:m]
+        z_box = np.zeros(n)
+        z_box[upper] += z_all[m : m + upper.size]
+        z_box[lower] -= z_all[m + upper.size :]
+    return QpResult(True, x, y, z, z_box, backend.name, elapsed)
+
+
+def solve_qp(qp: Qp, backend: str, fallback: str | None = None) -> QpResult:
+    """Solve with ``backend``; if it fails and a fallback is given, with the fallback."""
+    result = _solve_with(check_backend(backend), qp)
+    if result.found or fallback is None or fallback == backend:
+        return result
+    if fallback not in qpsolvers.available_solvers:
+        return result
+    second = _solve_with(check_backend(fallback), qp)
+    return QpResult(
+        second.found,
+        second.x,
+        second.y,
+        second.z,
+        second.z_box,
+        second.backend,
+        result.solve_time + second.solve_time,
+    )

@@ -1,0 +1,255 @@
+"""Our SQP for one layer's NLP (CONTROL.md "SQP over qpsolvers").
+
+Each iteration linearizes at the current plan, solves the sparse QP (atcctl/control/ocp.py) with a
+qpsolvers backend, and takes a backtracking line search on an exact ℓ1 merit function in which
+the states are re-simulated from the new inputs (a "rollout": every iterate is a flyable plan).
+The Hessian is the norm term's plus the dynamics' curvature weighted by the costates (the QP's
+equality multipliers; the cost's adjoint on the first iteration), each block clipped to PSD.
+
+It stops when the step and the KKT residual at the current plan (with the QP's multipliers) are
+below the tolerance, or when the merit function stops decreasing, or at the iteration cap. A QP
+that is infeasible or fails sends the solve to elastic mode: every inequality row gets a slack
+with a large exact penalty, so a QP always exists; the result says so. Nothing here raises for a
+hard problem: the result carries the status.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from atcctl.control.ocp import STATE_SCALE, Array, Ocp, QpBuilder
+from atcctl.control.qp import DEFAULT_BACKEND, FALLBACK_BACKEND, Qp, QpResult, solve_qp
+from atcctl.model.scenario import SqpMode
+
+ELASTIC_PENALTY = 1e4  # per km (or 10 m/s) of violation, in the scaled cost (order one)
+ARMIJO = 1e-4
+MIN_STEP = 1.0 / 1024
+ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
+
+
+class SqpStatus(StrEnum):
+    SOLVED = "solved"  # step and KKT residual below tolerance
+    STALLED = "stalled"  # the merit function stopped decreasing first
+    MAX_ITERATIONS = "max_iterations"
+    RTI = "rti"  # real-time iteration: one QP by design
+    FAILED = "failed"  # no QP could be solved, even elastic: the plan is the initial guess
+
+    @property
+    def usable(self) -> bool:
+        return self is not SqpStatus.FAILED
+
+
+@dataclass(frozen=True)
+class SqpOptions:
+    mode: SqpMode = SqpMode.FULL
+    tolerance: float = 1e-6
+    max_iterations: int = 30
+    qp: str = DEFAULT_BACKEND
+    fallback: str | None = FALLBACK_BACKEND
+
+
+@dataclass(frozen=True)
+class SqpResult:
+    status: SqpStatus
+    inputs: Array  # (n, N, 2)
+    states: Array  # (n, N+1, 4)
+    objective: float  # the exact cost J
+    violation: float  # largest constraint violation, m or m/s
+    kkt: float  # KKT residual at the returned plan (scaled units)
+    iterations: int  # QPs solved
+    build_time: float  # s, assembling QPs
+    solve_time: float  # s, inside the QP backend
+    total_time: float  # s, the whole solve
+    elastic: bool  # some QP needed elastic mode
+    backend: str
+    costates: Array  # (n, N, 4): multipliers of the dynamics, to warm-start the next solve
+
+    @property
+    def ok(self) -> bool:
+        return self.status.usable
+
+
+def shift(inputs: Array) -> Array:
+    """The previous plan shifted one step, its last input repeated: the next warm start."""
+    return np.concatenate([inputs[:, 1:], inputs[:, -1:]], axis=1)
+
+
+def initial_guess(ocp: Ocp) -> Array:
+    """Straight flight; where that conflicts (an area or another aircraft in the way), a tiny
+    right turn, so an exactly symmetric conflict has a side to go to (turn right, as the rules of
+    the air say). The bias moves the plan's end by ~50 m: real asymmetry still decides."""
+    inputs = ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
+    if not ocp.free[1]:
+        return inputs
+    states = ocp.rollout(inputs)
+    terms = ocp.violation_terms(states)
+    conflicted = np.zeros(ocp.n_aircraft, dtype=bool)
+    if "forbidden" in terms:
+        conflicted |= terms["forbidden"].max(axis=(1, 2)) > 0
+    if "separation" in terms:
+        i, j = np.triu_indices(ocp.n_aircraft, 1)
+        hit = terms["separation"].max(axis=1) > 0
+        conflicted[i[hit]] = True
+        conflicted[j[hit]] = True
+    if conflicted.any():
+        span = ocp.horizon * ocp.period_s
+        speed = np.maximum(ocp.x0[:, 2], 1.0)
+        bias = np.minimum(2 * 50.0 / (speed * span**2), 0.01 * ocp.u_max[1])
+        inputs[conflicted, :, 1] = np.clip(bias[conflicted, None], ocp.u_min[1], ocp.u_max[1])
+    return inputs
+
+
+def _kkt_residual(qp: Qp, res: QpResult) -> float:
+    """KKT residual of the NLP at the current plan (QP step 0) with the QP's multipliers:
+    stationarity, complementarity and primal feasibility of the linearization there."""
+    grad = qp.q + qp.A.T @ res.y + qp.G.T @ res.z + res.z_box
+    residual = float(np.max(np.abs(grad), initial=0.0))
+    if qp.h.size:
+        residual = max(
+            residual, float(np.max(np.abs(res.z * qp.h))), float(np.max(-qp.h, initial=0.0))
+        )
+    at_upper = res.z_box > 0
+    gap = np.where(at_upper, qp.ub, -qp.lb)
+    finite = np.isfinite(gap)
+    if finite.any():
+        residual = max(residual, float(np.max(np.abs(res.z_box[finite] * gap[finite]))))
+    return residual
+
+
+def solve(
+    ocp: Ocp,
+    guess: Array | None = None,
+    options: SqpOptions | None = None,
+    costates: Array | None = None,
+) -> SqpResult:
+    opts = options or SqpOptions()
+    start = time.perf_counter()
+    inputs = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    states = ocp.rollout(inputs)
+    shape = (ocp.n_aircraft, ocp.horizon, 4)
+    lam = (
+        costates
+        if costates is not None and costates.shape == shape
+        else (ocp.adjoint_costates(inputs, states))
+    )
+    builder = QpBuilder(ocp)
+    obj = ocp.objective_scale
+    rho = 1.0  # merit penalty, raised to exceed the inequality multipliers
+    elastic = False
+    build_time = solve_time = 0.0
+    iterations = 0
+    kkt = float("inf")
+    backend = opts.qp
+    status = SqpStatus.MAX_ITERATIONS
+    limit = 1 if opts.mode is SqpMode.RTI else opts.max_iterations
+
+    def merit(u: Array, x: Array) -> float:
+        return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
+
+    while iterations < limit:
+        t0 = time.perf_counter()
+        qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if elastic else None)
+        build_time += time.perf_counter() - t0
+        res = solve_qp(qp, opts.qp, opts.fallback)
+        solve_time += res.solve_time
+        if not res.found and not elastic:
+            elastic = True
+            t0 = time.perf_counter()
+            qp = builder.build(inputs, states, lam, ELASTIC_PENALTY)
+            build_time += time.perf_counter() - t0
+            res = solve_qp(qp, opts.qp, opts.fallback)
+            solve_time += res.solve_time
+        iterations += 1
+        if not res.found:
+            status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
+            break
+        backend = res.backend
+        lam = -res.y.reshape(shape) / STATE_SCALE
+        kkt = _kkt_residual(qp, res)
+        du = builder.step_inputs(res.x)
+        step = float(np.max(np.abs(res.x[builder.layout.du]), initial=0.0))
+        if step <= opts.tolerance and kkt <= opts.tolerance:
+            status = SqpStatus.SOLVED
+            break
+        if res.z.size:
+            rho = max(rho, 1.5 * float(np.max(res.z)))
+        phi0 = merit(inputs, states)
+        slope = builder.model_decrease(res.x, inputs, states) - rho * ocp.scaled_violation_sum(
+            states
+        )
+        t = 1.0
+        accepted = False
+        while t >= MIN_STEP:
+            trial = ocp.clip(inputs + t * du)
+            trial_states = ocp.rollout(trial)
+            phi = merit(trial, trial_states)
+            if phi <= phi0 + ARMIJO * t * min(slope, 0.0):
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted:
+            status = SqpStatus.STALLED
+            break
+        decrease = phi0 - phi
+        inputs, states = trial, trial_states
+        if opts.mode is SqpMode.RTI:
+            status = SqpStatus.RTI
+            break
+        if decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0)):
+            # The merit function stopped decreasing: a stopping test that cannot pass (a first
+            # point already inside a circle) must not run the solve to the iteration cap.
+            status = SqpStatus.STALLED
+            break
+
+    if status is not SqpStatus.FAILED:
+        inputs, states = _polish(ocp, inputs, states, merit)
+    return SqpResult(
+        status=status,
+        inputs=inputs,
+        states=states,
+        objective=ocp.cost(inputs, states),
+        violation=ocp.violation(states),
+        kkt=kkt,
+        iterations=iterations,
+        build_time=build_time,
+        solve_time=solve_time,
+        total_time=time.perf_counter() - start,
+        elastic=elastic,
+        backend=backend,
+        costates=lam,
+    )
+
+
+def _polish(
+    ocp: Ocp, inputs: Array, states: Array, merit: Callable[[Array, Array], float]
+) -> tuple[Array, Array]:
+    """Inputs whose L1 weight makes them unnecessary come out of an interior-point QP as ~1e-10,
+    not 0: set them to exactly zero (and unchanged inputs to exactly their predecessor) when
+    that does not make the plan worse."""
+    w = ocp.weights
+    scale = ocp.input_scale
+    polished = inputs.copy()
+    for c, (w_abs, w_change) in enumerate(((w.accel, w.accel_change), (w.turn, w.turn_change))):
+        if not ocp.free[c]:
+            continue
+        tol = ZERO_INPUT_TOL * scale[c]
+        if w_abs > 0:
+            col = polished[:, :, c]
+            col[np.abs(col) < tol] = 0.0
+        if w_change > 0:
+            for k in range(ocp.horizon):
+                prev = ocp.u_prev[:, c] if k == 0 else polished[:, k - 1, c]
+                close = np.abs(polished[:, k, c] - prev) < tol
+                polished[close, k, c] = prev[close]
+    if np.array_equal(polished, inputs):
+        return inputs, states
+    polished_states = ocp.rollout(polished)
+    before, after = merit(inputs, states), merit(polished, polished_states)
+    if after <= before + 1e-9 * (1.0 + abs(before)):
+        return polished, polished_states
+    return inputs, states
