@@ -217,6 +217,38 @@ def _unit(d: Array, fallback: Array) -> tuple[Array, Array]:
     return unit, norm
 
 
+def _tangent(
+    d: Array, heading: Array, radius: Array, right_heading: Array | None = None
+) -> tuple[Array, Array]:
+    """Linearize ‖d‖ ≥ R (d = p − c) as n·d ≥ R: the outward normal n of a boundary point, and
+    n·d̄ at the current iterate.
+
+    Outside the circle the boundary point is the radial projection (the usual tangent
+    half-plane). Inside it, that normal points along the track, where steering cannot push, and
+    the SQP stalls; so the boundary point is the lateral one, reached by moving across the track
+    (``heading`` is the track direction). When the point is exactly on the track through the
+    centre, that is the point to the right of ``right_heading`` (default ``heading``): ties turn
+    right, deterministically."""
+    norm = np.linalg.norm(d, axis=-1)
+    outside = norm >= radius
+    radial = d / np.where(norm > 0, norm, 1.0)[..., None]
+    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    along = np.sum(d * track, axis=-1)
+    lateral = d - along[..., None] * track
+    lateral_norm = np.linalg.norm(lateral, axis=-1)
+    right = _right_of(heading if right_heading is None else right_heading)
+    side = np.where(
+        (lateral_norm > 1e-6 * radius)[..., None],
+        lateral / np.where(lateral_norm > 0, lateral_norm, 1.0)[..., None],
+        right,
+    )
+    across = np.sqrt(np.maximum(radius**2 - along**2, 0.0))
+    boundary = along[..., None] * track + across[..., None] * side
+    inner = boundary / radius[..., None]
+    n = np.where(outside[..., None], radial, inner)
+    return n, np.sum(n * d, axis=-1)
+
+
 def _right_of(heading: Array) -> Array:
     """The unit vector to the right of a heading (clockwise from north): ties turn right."""
     return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
@@ -343,27 +375,39 @@ class QpBuilder:
             g.add(r[: v.size], cols, np.ones(v.size))
             g.add(r[v.size :], cols, -np.ones(v.size))
             rhs += [(ocp.v_max - v) / SPEED_SCALE, (v - ocp.v_min) / SPEED_SCALE]
-        # forbidden circles: −n·dp ≤ (‖p̄ − c‖ − R) / L
+        # forbidden circles: n·(p − c) ≥ R, tangent at a boundary point (see _tangent)
         rows = self.rows
         if rows.c_ac.size:
-            p = states[rows.c_ac, rows.c_step, :2]
-            nrm, dist = _unit(
-                p - ocp.centers[rows.c_area], _right_of(states[rows.c_ac, rows.c_step, 3])
+            st = states[rows.c_ac, rows.c_step]
+            nrm, lhs = _tangent(
+                st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area]
             )
             r = block(rows.c_ac.size, True)
             cols = lay.dx[rows.c_ac, rows.c_step - 1, :2]
             g.add(r[:, None], cols, -nrm)
-            rhs.append((dist - ocp.radii[rows.c_area]) / LENGTH_SCALE)
-        # separation: −n·(dp_i − dp_j) ≤ (‖p̄_i − p̄_j‖ − δ) / L
+            rhs.append((lhs - ocp.radii[rows.c_area]) / LENGTH_SCALE)
+        # separation: n·(p_i − p_j) ≥ δ, likewise, along the aircraft i's heading
         if rows.s_i.size:
             assert ocp.separation_m is not None
-            pi = states[rows.s_i, rows.s_step, :2]
-            pj = states[rows.s_j, rows.s_step, :2]
-            nrm, dist = _unit(pi - pj, _right_of(states[rows.s_i, rows.s_step, 3]))
+            si = states[rows.s_i, rows.s_step]
+            sj = states[rows.s_j, rows.s_step]
+            rel_heading = np.arctan2(
+                np.sin(si[:, 3]) - np.sin(sj[:, 3]), np.cos(si[:, 3]) - np.cos(sj[:, 3])
+            )
+            moving = (
+                np.hypot(np.sin(si[:, 3]) - np.sin(sj[:, 3]), np.cos(si[:, 3]) - np.cos(sj[:, 3]))
+                > 1e-9
+            )
+            nrm, lhs = _tangent(
+                si[:, :2] - sj[:, :2],
+                np.where(moving, rel_heading, si[:, 3]),
+                np.full(rows.s_i.size, ocp.separation_m),
+                right_heading=si[:, 3],
+            )
             r = block(rows.s_i.size, True)
             g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
             g.add(r[:, None], lay.dx[rows.s_j, rows.s_step - 1, :2], nrm)
-            rhs.append((dist - ocp.separation_m) / LENGTH_SCALE)
+            rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
         # setpoint circles (convex): n·dp ≤ (r − ‖p̄ − s‖) / L
         if ocp.sp_step.size:
             p = states[ocp.sp_aircraft, ocp.sp_step, :2]

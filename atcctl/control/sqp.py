@@ -80,28 +80,9 @@ def shift(inputs: Array) -> Array:
 
 
 def initial_guess(ocp: Ocp) -> Array:
-    """Straight flight; where that conflicts (an area or another aircraft in the way), a tiny
-    right turn, so an exactly symmetric conflict has a side to go to (turn right, as the rules of
-    the air say). The bias moves the plan's end by ~50 m: real asymmetry still decides."""
-    inputs = ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
-    if not ocp.free[1]:
-        return inputs
-    states = ocp.rollout(inputs)
-    terms = ocp.violation_terms(states)
-    conflicted = np.zeros(ocp.n_aircraft, dtype=bool)
-    if "forbidden" in terms:
-        conflicted |= terms["forbidden"].max(axis=(1, 2)) > 0
-    if "separation" in terms:
-        i, j = np.triu_indices(ocp.n_aircraft, 1)
-        hit = terms["separation"].max(axis=1) > 0
-        conflicted[i[hit]] = True
-        conflicted[j[hit]] = True
-    if conflicted.any():
-        span = ocp.horizon * ocp.period_s
-        speed = np.maximum(ocp.x0[:, 2], 1.0)
-        bias = np.minimum(2 * 50.0 / (speed * span**2), 0.01 * ocp.u_max[1])
-        inputs[conflicted, :, 1] = np.clip(bias[conflicted, None], ocp.u_min[1], ocp.u_max[1])
-    return inputs
+    """Straight flight at the present speed. Conflicts it runs into are resolved by the
+    linearization (ties turn right: see ocp._tangent)."""
+    return ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
 
 
 def _kkt_residual(qp: Qp, res: QpResult) -> float:
@@ -146,6 +127,7 @@ def solve(
     kkt = float("inf")
     backend = opts.qp
     status = SqpStatus.MAX_ITERATIONS
+    stagnated = False
     limit = 1 if opts.mode is SqpMode.RTI else opts.max_iterations
 
     def merit(u: Array, x: Array) -> float:
@@ -153,11 +135,12 @@ def solve(
 
     while iterations < limit:
         t0 = time.perf_counter()
-        qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if elastic else None)
+        in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
+        qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if in_elastic else None)
         build_time += time.perf_counter() - t0
         res = solve_qp(qp, opts.qp, opts.fallback)
         solve_time += res.solve_time
-        if not res.found and not elastic:
+        if not res.found and not in_elastic:
             elastic = True
             t0 = time.perf_counter()
             qp = builder.build(inputs, states, lam, ELASTIC_PENALTY)
@@ -175,6 +158,11 @@ def solve(
         step = float(np.max(np.abs(res.x[builder.layout.du]), initial=0.0))
         if step <= opts.tolerance and kkt <= opts.tolerance:
             status = SqpStatus.SOLVED
+            break
+        if stagnated:
+            # The merit function stopped decreasing: a stopping test that cannot pass (a first
+            # point already inside a circle) must not run the solve to the iteration cap.
+            status = SqpStatus.STALLED
             break
         if res.z.size:
             rho = max(rho, 1.5 * float(np.max(res.z)))
@@ -200,11 +188,8 @@ def solve(
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
-        if decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0)):
-            # The merit function stopped decreasing: a stopping test that cannot pass (a first
-            # point already inside a circle) must not run the solve to the iteration cap.
-            status = SqpStatus.STALLED
-            break
+        # One more QP at the new plan tells whether it is a solution or the solve is stuck.
+        stagnated = decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
 
     if status is not SqpStatus.FAILED:
         inputs, states = _polish(ocp, inputs, states, merit)
