@@ -64,6 +64,10 @@ class Ocp:
     sp_step: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     sp_center: Array = field(default_factory=lambda: np.zeros((0, 2)))
     sp_radius: Array = field(default_factory=lambda: np.zeros(0))
+    # the state index (1..N) whose distance to the target is the terminal cost, per aircraft;
+    # None: N. Near the destination a fixed-speed aircraft would otherwise circle so as to meet
+    # the target exactly at the horizon's end, and never arrive (see terminal_steps_for).
+    target_step: IntArray | None = None
 
     def __post_init__(self) -> None:
         n = self.x0.shape[0]
@@ -76,8 +80,23 @@ class Ocp:
             raise ValueError(
                 f"expected horizon ≥ 1 and period > 0, found {self.horizon}, {self.period_s}"
             )
+        if self.target_step is not None and (
+            self.target_step.shape != (n,)
+            or np.any(self.target_step < 1)
+            or np.any(self.target_step > self.horizon)
+        ):
+            raise ValueError(
+                f"expected target_step (n,) in 1..{self.horizon}, found {self.target_step}"
+            )
         if np.any(self.sp_step < 1) or np.any(self.sp_step > self.horizon):
             raise ValueError(f"setpoint steps must lie in 1..{self.horizon}, found {self.sp_step}")
+
+    @property
+    def terminal(self) -> IntArray:
+        """(n,) state index of each aircraft's terminal cost."""
+        if self.target_step is None:
+            return np.full(self.n_aircraft, self.horizon, dtype=np.int64)
+        return self.target_step
 
     @property
     def n_aircraft(self) -> int:
@@ -113,7 +132,8 @@ class Ocp:
     def cost(self, inputs: Array, states: Array) -> float:
         """The exact cost J (unscaled)."""
         w = self.weights
-        terminal = np.linalg.norm(states[:, -1, :2] - self.targets, axis=1)
+        end = states[np.arange(self.n_aircraft), self.terminal, :2]
+        terminal = np.linalg.norm(end - self.targets, axis=1)
         total = w.destination * float(terminal.sum())
         per_unit = np.array([1.0, 1.0 / DEG])  # weights apply to m/s² and deg/s
         change = np.diff(np.concatenate([self.u_prev[:, None, :], inputs], axis=1), axis=1)
@@ -163,12 +183,30 @@ class Ocp:
         n, big_n = self.n_aircraft, self.horizon
         _, a, _ = dynamics.step_jacobians(states[:, :-1], inputs, self.period_s, self.method)
         lam = np.zeros((n, big_n, 4))
-        d = states[:, -1, :2] - self.targets
+        rows = np.arange(n)
+        ends = self.terminal
+        d = states[rows, ends, :2] - self.targets
         norm = np.maximum(np.linalg.norm(d, axis=1), MIN_TERMINAL_DISTANCE)
-        lam[:, -1, :2] = self.objective_scale * self.weights.destination * d / norm[:, None]
+        lam[rows, ends - 1, :2] = (
+            self.objective_scale * self.weights.destination * d / norm[:, None]
+        )
         for k in range(big_n - 1, 0, -1):
-            lam[:, k - 1] = np.einsum("nij,ni->nj", a[:, k], lam[:, k])
+            later = np.einsum("nij,ni->nj", a[:, k], lam[:, k])
+            lam[:, k - 1] += np.where((k < ends)[:, None], later, 0.0)
         return lam
+
+
+def terminal_steps_for(
+    x0: Array, targets: Array, v_max: float, period_s: float, horizon: int
+) -> IntArray:
+    """A shrinking horizon near the destination: the terminal cost applies at the last step at
+    which the aircraft, flying straight at its top speed, cannot yet be there (at most N; at
+    least 1). Not the first step at which it could: the optimum would then sit on the norm's
+    kink at distance zero, where the SQP cannot converge."""
+    reach = np.maximum(v_max, x0[:, 2]) * period_s
+    distance = np.linalg.norm(x0[:, :2] - targets, axis=1)
+    steps: IntArray = np.clip(np.floor(distance / reach), 1, horizon).astype(np.int64)
+    return steps
 
 
 @dataclass(frozen=True)
@@ -218,7 +256,7 @@ def _unit(d: Array, fallback: Array) -> tuple[Array, Array]:
 
 
 def _tangent(
-    d: Array, heading: Array, radius: Array, right_heading: Array | None = None
+    d: Array, heading: Array, radius: Array, side: Array | None = None
 ) -> tuple[Array, Array]:
     """Linearize ‖d‖ ≥ R (d = p − c) as n·d ≥ R: the outward normal n of a boundary point, and
     n·d̄ at the current iterate.
@@ -226,27 +264,53 @@ def _tangent(
     Outside the circle the boundary point is the radial projection (the usual tangent
     half-plane). Inside it, that normal points along the track, where steering cannot push, and
     the SQP stalls; so the boundary point is the lateral one, reached by moving across the track
-    (``heading`` is the track direction). When the point is exactly on the track through the
-    centre, that is the point to the right of ``right_heading`` (default ``heading``): ties turn
-    right, deterministically."""
+    (``heading`` is the track direction), on ``side`` (a unit vector across the track; default:
+    the side the point already leans to, and the right when it is exactly on the track through
+    the centre: ties turn right, deterministically)."""
     norm = np.linalg.norm(d, axis=-1)
     outside = norm >= radius
     radial = d / np.where(norm > 0, norm, 1.0)[..., None]
     track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
     along = np.sum(d * track, axis=-1)
-    lateral = d - along[..., None] * track
-    lateral_norm = np.linalg.norm(lateral, axis=-1)
-    right = _right_of(heading if right_heading is None else right_heading)
-    side = np.where(
-        (lateral_norm > 1e-6 * radius)[..., None],
-        lateral / np.where(lateral_norm > 0, lateral_norm, 1.0)[..., None],
-        right,
-    )
+    if side is None:
+        lateral = d - along[..., None] * track
+        lateral_norm = np.linalg.norm(lateral, axis=-1)
+        side = np.where(
+            (lateral_norm > 1e-6 * radius)[..., None],
+            lateral / np.where(lateral_norm > 0, lateral_norm, 1.0)[..., None],
+            _right_of(heading),
+        )
     across = np.sqrt(np.maximum(radius**2 - along**2, 0.0))
     boundary = along[..., None] * track + across[..., None] * side
     inner = boundary / radius[..., None]
     n = np.where(outside[..., None], radial, inner)
     return n, np.sum(n * d, axis=-1)
+
+
+def _exit_side(points: Array, heading: Array, centers: Array, radii: Array) -> Array:
+    """For points inside forbidden areas, the side (a unit vector across the track) by which
+    the union of overlapping areas is left soonest, moving across the track: a point in the
+    overlap of two circles must leave both on the same side, or the linearized constraints
+    contradict each other. Ties (and points exactly on a symmetric axis) go right."""
+    right = _right_of(heading)  # (r, 2)
+    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    rel = centers[None, :, :] - points[:, None, :]  # (r, m, 2)
+    along = np.sum(rel * track[:, None, :], axis=-1)
+    lat = np.sum(rel * right[:, None, :], axis=-1)  # centre's offset to the right of the point
+    half = np.sqrt(np.maximum(radii[None, :] ** 2 - along**2, 0.0))
+    cut = np.abs(along) < radii[None, :]  # the line across the track meets the circle
+    lo = np.where(cut, lat - half, np.inf)
+    hi = np.where(cut, lat + half, -np.inf)
+    # grow [low, high] from the point (0) over every chord that overlaps it
+    low = np.zeros(len(points))
+    high = np.zeros(len(points))
+    for _ in range(radii.size):
+        touching = cut & (lo <= high[:, None]) & (hi >= low[:, None])
+        low = np.minimum(low, np.min(np.where(touching, lo, 0.0), axis=1))
+        high = np.maximum(high, np.max(np.where(touching, hi, 0.0), axis=1))
+    # within a millimetre (rounding of sin/cos of the heading) it is a tie: right
+    go_right = high <= -low + 1e-3
+    return np.where(go_right[:, None], right, -right)
 
 
 def _right_of(heading: Array) -> Array:
@@ -379,14 +443,16 @@ class QpBuilder:
         rows = self.rows
         if rows.c_ac.size:
             st = states[rows.c_ac, rows.c_step]
+            side = _exit_side(st[:, :2], st[:, 3], ocp.centers, ocp.radii)
             nrm, lhs = _tangent(
-                st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area]
+                st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area], side
             )
             r = block(rows.c_ac.size, True)
             cols = lay.dx[rows.c_ac, rows.c_step - 1, :2]
             g.add(r[:, None], cols, -nrm)
             rhs.append((lhs - ocp.radii[rows.c_area]) / LENGTH_SCALE)
-        # separation: n·(p_i − p_j) ≥ δ, likewise, along the aircraft i's heading
+        # separation: n·(p_i − p_j) ≥ δ, likewise, across the relative track (head-on pairs
+        # exactly on one line: aircraft i passes on the right of its relative motion)
         if rows.s_i.size:
             assert ocp.separation_m is not None
             si = states[rows.s_i, rows.s_step]
@@ -402,7 +468,6 @@ class QpBuilder:
                 si[:, :2] - sj[:, :2],
                 np.where(moving, rel_heading, si[:, 3]),
                 np.full(rows.s_i.size, ocp.separation_m),
-                right_heading=si[:, 3],
             )
             r = block(rows.s_i.size, True)
             g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
@@ -437,9 +502,10 @@ class QpBuilder:
         obj = self.obj
         w_f = ocp.weights.destination
         if w_f > 0:
-            d = states[:, -1, :2] - ocp.targets
+            ends = ocp.terminal
+            d = states[np.arange(n), ends, :2] - ocp.targets
             unit_d, norm = _unit(d, np.array([1.0, 0.0]))
-            cols = lay.dx[:, -1, :2]
+            cols = lay.dx[np.arange(n), ends - 1, :2]
             q[cols] += obj * w_f * LENGTH_SCALE * unit_d
             hess = (np.eye(2) - unit_d[:, :, None] * unit_d[:, None, :]) / np.maximum(
                 norm, MIN_TERMINAL_DISTANCE
@@ -522,9 +588,11 @@ class QpBuilder:
         change = 0.0
         w_f = ocp.weights.destination
         if w_f > 0:
-            d = states[:, -1, :2] - ocp.targets
+            rows, ends = np.arange(ocp.n_aircraft), ocp.terminal
+            d = states[rows, ends, :2] - ocp.targets
             unit_d, _ = _unit(d, np.array([1.0, 0.0]))
-            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * x[lay.dx[:, -1, :2]]))
+            step = x[lay.dx[rows, ends - 1, :2]]
+            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * step))
         for t, (c, is_change, weight, unit) in enumerate(self.terms):
             old = inputs[:, :, c]
             if is_change:

@@ -6,8 +6,8 @@ the states are re-simulated from the new inputs (a "rollout": every iterate is a
 The Hessian is the norm term's plus the dynamics' curvature weighted by the costates (the QP's
 equality multipliers; the cost's adjoint on the first iteration), each block clipped to PSD.
 
-It stops when the step and the KKT residual at the current plan (with the QP's multipliers) are
-below the tolerance, or when the merit function stops decreasing, or at the iteration cap. A QP
+It stops when the KKT residual at the current plan (with the QP's multipliers) is below the
+tolerance, or when the merit function stops decreasing, or at the iteration cap. A QP
 that is infeasible or fails sends the solve to elastic mode: every inequality row gets a slack
 with a large exact penalty, so a QP always exists; the result says so. Nothing here raises for a
 hard problem: the result carries the status.
@@ -29,6 +29,7 @@ from atcctl.model.scenario import SqpMode
 ELASTIC_PENALTY = 1e4  # per km (or 10 m/s) of violation, in the scaled cost (order one)
 ARMIJO = 1e-4
 MIN_STEP = 1.0 / 1024
+WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 
 
@@ -128,6 +129,7 @@ def solve(
     backend = opts.qp
     status = SqpStatus.MAX_ITERATIONS
     stagnated = False
+    watchdog: tuple[Array, Array, int] | None = None
     limit = 1 if opts.mode is SqpMode.RTI else opts.max_iterations
 
     def merit(u: Array, x: Array) -> float:
@@ -155,8 +157,9 @@ def solve(
         lam = -res.y.reshape(shape) / STATE_SCALE
         kkt = _kkt_residual(qp, res)
         du = builder.step_inputs(res.x)
-        step = float(np.max(np.abs(res.x[builder.layout.du]), initial=0.0))
-        if step <= opts.tolerance and kkt <= opts.tolerance:
+        # The KKT residual alone decides: the step need not vanish where the cost is flat (inputs
+        # after the terminal step of a shrinking horizon have no cost at all).
+        if kkt <= opts.tolerance:
             status = SqpStatus.SOLVED
             break
         if stagnated:
@@ -165,7 +168,8 @@ def solve(
             status = SqpStatus.STALLED
             break
         if res.z.size:
-            rho = max(rho, 1.5 * float(np.max(res.z)))
+            # well above the multipliers: an infeasible plan must first become feasible
+            rho = max(rho, 10.0 * float(np.max(res.z)))
         phi0 = merit(inputs, states)
         slope = builder.model_decrease(res.x, inputs, states) - rho * ocp.scaled_violation_sum(
             states
@@ -180,16 +184,35 @@ def solve(
                 accepted = True
                 break
             t *= 0.5
+        if watchdog is not None:
+            saved_inputs, saved_states, left = watchdog
+            if accepted and phi < merit(saved_inputs, saved_states):
+                watchdog = None  # the detour paid off
+            elif left == 0 or not accepted:
+                inputs, states = saved_inputs, saved_states  # it did not: back to the best plan
+                status = SqpStatus.STALLED
+                break
+            else:
+                watchdog = (saved_inputs, saved_states, left - 1)
         if not accepted:
-            status = SqpStatus.STALLED
-            break
+            if watchdog is not None or opts.mode is SqpMode.RTI:
+                status = SqpStatus.STALLED
+                break
+            # Watchdog (Chamberlain et al.): leaving a circle on the far side of its centre
+            # first goes deeper, so no step along the QP direction lowers the merit. Take the
+            # full step anyway and allow WATCHDOG_STEPS more; without a net decrease by then,
+            # return to this plan.
+            watchdog = (inputs, states, WATCHDOG_STEPS)
+            trial = ocp.clip(inputs + du)
+            trial_states = ocp.rollout(trial)
+            phi = merit(trial, trial_states)
         decrease = phi0 - phi
         inputs, states = trial, trial_states
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
-        stagnated = decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
+        stagnated = watchdog is None and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
 
     if status is not SqpStatus.FAILED:
         inputs, states = _polish(ocp, inputs, states, merit)

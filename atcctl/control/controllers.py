@@ -1,0 +1,414 @@
+"""The controllers: single-level (one layer) and bi-level (thesis Algorithm 1).
+
+A controller turns plant observations into held inputs. It knows nothing of the scheduler or the
+log: it offers its events (period, priority, callback) and each callback returns what it did
+(solve records, plans, setpoints) for the runner to log.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
+from atcctl.control.qp import DEFAULT_BACKEND
+from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
+from atcctl.model import dynamics
+from atcctl.model.scenario import (
+    BiLevel,
+    Controller,
+    Layer,
+    Role,
+    Scenario,
+    SingleLevel,
+    Target,
+)
+
+Array = NDArray[np.float64]
+
+
+class PlantView(Protocol):
+    """What a controller may see of the plant: the measured states, who is still flying, and
+    where to hold inputs."""
+
+    states: Array
+    inputs: Array
+
+    def active_indices(self) -> NDArray[np.int64]: ...
+
+    def hold(self, index: int, inputs: Array) -> None: ...
+
+
+@dataclass(frozen=True)
+class SolveRecord:
+    t_ms: int
+    layer: str
+    role: Role
+    aircraft: tuple[int, ...]
+    result: SqpResult
+    failed: bool  # the SQP gave no usable plan: the shifted previous plan was applied
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    t_ms: int
+    layer: str
+    role: Role
+    aircraft: tuple[int, ...]
+    states: Array  # (n, N+1, 4)
+    inputs: Array  # (n, N, 2)
+    period_ms: int
+
+
+@dataclass(frozen=True)
+class SetpointRecord:
+    t_ms: int
+    aircraft: tuple[int, ...]
+    times_ms: NDArray[np.int64]  # (K,)
+    positions: Array  # (n, K, 2)
+    radius_m: float
+
+
+Record = SolveRecord | PlanRecord | SetpointRecord
+EventCallback = Callable[[int, PlantView], list[Record]]
+
+
+@dataclass(frozen=True)
+class ControllerEvent:
+    period_ms: int
+    kind: str  # "global", "setpoint", "local"
+    callback: EventCallback
+
+
+def _options(layer: Layer) -> SqpOptions:
+    s = layer.sqp
+    return SqpOptions(
+        mode=s.mode,
+        tolerance=s.tolerance,
+        max_iterations=s.max_iterations,
+        qp=s.qp or DEFAULT_BACKEND,
+    )
+
+
+@dataclass
+class _Memory:
+    inputs: Array  # (N, 2)
+    costates: Array  # (N, 4)
+    t_ms: int
+
+
+@dataclass
+class LayerSolver:
+    """Solves one layer for groups of aircraft, warm-starting each aircraft from its own shifted
+    previous plan."""
+
+    layer: Layer
+    scenario: Scenario
+    memory: dict[int, _Memory] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.centers = np.array(
+            [[a.center.x, a.center.y] for a in self.scenario.forbidden], dtype=float
+        ).reshape(-1, 2)
+        self.radii = np.array([a.radius_m for a in self.scenario.forbidden], dtype=float)
+        self.options = _options(self.layer)
+
+    def ocp(
+        self,
+        x0: Array,
+        u_prev: Array,
+        targets: Array,
+        setpoints: tuple[Array, Array, Array, Array] | None = None,
+    ) -> Ocp:
+        layer = self.layer
+        n = x0.shape[0]
+        extra: dict[str, Array | IntArray | None] = {
+            "target_step": terminal_steps_for(
+                x0, targets, layer.speed.high, layer.period_s, layer.horizon
+            )
+        }
+        if setpoints is not None:
+            sp_ac, sp_step, sp_center, sp_radius = setpoints
+            extra |= {
+                "sp_aircraft": sp_ac.astype(np.int64),
+                "sp_step": sp_step.astype(np.int64),
+                "sp_center": sp_center,
+                "sp_radius": sp_radius,
+            }
+        return Ocp(
+            horizon=layer.horizon,
+            period_s=layer.period_s,
+            method=layer.model,
+            u_min=np.array([layer.accel.low, layer.turn.low]),
+            u_max=np.array([layer.accel.high, layer.turn.high]),
+            v_min=layer.speed.low,
+            v_max=layer.speed.high,
+            weights=layer.weights,
+            x0=x0,
+            targets=targets,
+            u_prev=u_prev,
+            centers=self.centers,
+            radii=self.radii,
+            separation_m=self.scenario.settings.separation_m
+            if layer.separation and n > 1
+            else None,
+            **extra,  # type: ignore[arg-type]
+        )
+
+    def _warm(self, group: Sequence[int], t_ms: int) -> tuple[Array | None, Array | None]:
+        if not all(i in self.memory for i in group):
+            return None, None
+        guess, lam = [], []
+        for i in group:
+            m = self.memory[i]
+            u, c = m.inputs, m.costates
+            for _ in range(max(1, (t_ms - m.t_ms) // self.layer.period_ms)):
+                u = shift(u[None])[0]
+                c = shift(c[None])[0]
+            guess.append(u)
+            lam.append(c)
+        return np.stack(guess), np.stack(lam)
+
+    def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> tuple[SqpResult, Array, bool]:
+        """The SQP result, the inputs to apply (n, 2) and whether the solve failed (then the
+        shifted previous plan, or straight flight, is applied)."""
+        guess, lam = self._warm(group, t_ms)
+        result = solve(ocp, guess, self.options, lam)
+        failed = result.status is SqpStatus.FAILED
+        if failed:
+            fallback = guess if guess is not None else ocp.clip(np.zeros_like(result.inputs))
+            return result, fallback[:, 0], True
+        for row, i in enumerate(group):
+            self.memory[i] = _Memory(result.inputs[row], result.costates[row], t_ms)
+        return result, result.inputs[:, 0], False
+
+
+def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
+    return np.asarray(plant.inputs[list(group)], dtype=float).reshape(len(group), 2)
+
+
+@dataclass
+class SingleLevelController:
+    spec: SingleLevel
+    scenario: Scenario
+
+    def __post_init__(self) -> None:
+        self.solver = LayerSolver(self.spec.layer, self.scenario)
+        self.destinations = _destinations(self.scenario)
+
+    def events(self) -> list[ControllerEvent]:
+        return [ControllerEvent(self.spec.layer.period_ms, "local", self.on_solve)]
+
+    def on_solve(self, t_ms: int, plant: PlantView) -> list[Record]:
+        idx = [int(i) for i in plant.active_indices()]
+        groups = [idx] if self.spec.layer.separation else [[i] for i in idx]
+        records: list[Record] = []
+        for group in groups:
+            if not group:
+                continue
+            x0 = plant.states[group].copy()
+            ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
+            result, applied, failed = self.solver.solve(t_ms, group, ocp)
+            for row, i in enumerate(group):
+                plant.hold(i, applied[row])
+            layer = self.spec.layer
+            records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
+            records.append(
+                PlanRecord(
+                    t_ms,
+                    layer.name,
+                    layer.role,
+                    tuple(group),
+                    result.states,
+                    result.inputs,
+                    layer.period_ms,
+                )
+            )
+        return records
+
+
+@dataclass
+class _Setpoints:
+    times_ms: NDArray[np.int64]  # (K,) absolute
+    positions: Array  # (K, 2)
+
+
+@dataclass
+class BiLevelController:
+    """Thesis Algorithm 1: the global layer for all aircraft every c_r; its plan rolled out into
+    setpoints every c_s; each aircraft's local layer every c_d, alone (or all together with local
+    separation on), constrained by its next `count` setpoints."""
+
+    spec: BiLevel
+    scenario: Scenario
+    setpoints: dict[int, _Setpoints] = field(default_factory=dict)
+    predicted: dict[int, tuple[int, Array]] = field(default_factory=dict)  # t → next global x0
+
+    def __post_init__(self) -> None:
+        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario)
+        self.local_solver = LayerSolver(self.spec.local_layer, self.scenario)
+        self.destinations = _destinations(self.scenario)
+
+    def events(self) -> list[ControllerEvent]:
+        sp = self.spec
+        return [
+            ControllerEvent(sp.global_layer.period_ms, "global", self.on_global),
+            ControllerEvent(sp.setpoints.every_ms, "setpoint", self.on_setpoint),
+            ControllerEvent(sp.local_layer.period_ms, "local", self.on_local),
+        ]
+
+    def _global_start(self, t_ms: int, i: int, plant: PlantView) -> Array:
+        """Feedback on: the measured state. Off: the global layer's own prediction for now
+        (its plan's first step), when it has one for this instant."""
+        predicted = self.predicted.get(i)
+        if not self.spec.setpoints.feedback and predicted is not None and predicted[0] == t_ms:
+            return predicted[1]
+        return np.asarray(plant.states[i], dtype=float)
+
+    def on_global(self, t_ms: int, plant: PlantView) -> list[Record]:
+        group = [int(i) for i in plant.active_indices()]
+        if not group:
+            return []
+        layer = self.spec.global_layer
+        x0 = np.stack([self._global_start(t_ms, i, plant) for i in group])
+        ocp = self.global_solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
+        result, _applied, failed = self.global_solver.solve(t_ms, group, ocp)
+        plan = result.inputs if not failed else ocp.clip(np.zeros_like(result.inputs))
+        times, positions = self._rollout_setpoints(t_ms, x0, plan)
+        states = ocp.rollout(plan)
+        for row, i in enumerate(group):
+            self.setpoints[i] = _Setpoints(times, positions[row])
+            self.predicted[i] = (t_ms + layer.period_ms, states[row, 1])
+        return [
+            SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed),
+            PlanRecord(t_ms, layer.name, layer.role, tuple(group), states, plan, layer.period_ms),
+        ]
+
+    def _rollout_setpoints(
+        self, t_ms: int, x0: Array, plan: Array
+    ) -> tuple[NDArray[np.int64], Array]:
+        """Eqs. 15-16: the global plan, rolled out with the global layer's own model at the
+        setpoint spacing c_s, each sub-step holding the global input of its period."""
+        layer = self.spec.global_layer
+        every = self.spec.setpoints.every_ms
+        per_period = layer.period_ms // every
+        held = np.repeat(plan, per_period, axis=1)  # (n, N_r·c_r/c_s, 2)
+        states = dynamics.rollout(x0, held, every / 1000.0, layer.model)
+        times = t_ms + every * np.arange(1, held.shape[1] + 1, dtype=np.int64)
+        return times, states[:, 1:, :2]
+
+    def on_setpoint(self, t_ms: int, plant: PlantView) -> list[Record]:
+        """The setpoint counter advances: record the setpoints now in force."""
+        group = [int(i) for i in plant.active_indices() if int(i) in self.setpoints]
+        if not group:
+            return []
+        count = self.spec.setpoints.count
+        ahead = [self._ahead(i, t_ms, count + 1) for i in group]
+        k = min(len(a[0]) for a in ahead)
+        if k == 0:
+            return []
+        return [
+            SetpointRecord(
+                t_ms,
+                tuple(group),
+                ahead[0][0][:k],
+                np.stack([a[1][:k] for a in ahead]),
+                self.spec.setpoints.radius_m,
+            )
+        ]
+
+    def _ahead(self, i: int, t_ms: int, count: int) -> tuple[NDArray[np.int64], Array]:
+        sp = self.setpoints[i]
+        later = np.flatnonzero(sp.times_ms > t_ms)[:count]
+        return sp.times_ms[later], sp.positions[later]
+
+    def on_local(self, t_ms: int, plant: PlantView) -> list[Record]:
+        idx = [int(i) for i in plant.active_indices()]
+        layer = self.spec.local_layer
+        groups = [idx] if layer.separation else [[i] for i in idx]
+        records: list[Record] = []
+        for group in groups:
+            if not group:
+                continue
+            x0 = plant.states[group].copy()
+            ocp = self.local_solver.ocp(
+                x0,
+                _u_prev(plant, group),
+                self._targets(t_ms, group),
+                self._constraints(t_ms, group),
+            )
+            result, applied, failed = self.local_solver.solve(t_ms, group, ocp)
+            for row, i in enumerate(group):
+                plant.hold(i, applied[row])
+            records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
+            records.append(
+                PlanRecord(
+                    t_ms,
+                    layer.name,
+                    layer.role,
+                    tuple(group),
+                    result.states,
+                    result.inputs,
+                    layer.period_ms,
+                )
+            )
+        return records
+
+    def _targets(self, t_ms: int, group: Sequence[int]) -> Array:
+        """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
+        intermediate dynamic destination), or the destination when the plan has none."""
+        targets = self.destinations[list(group)].copy()
+        if self.spec.setpoints.target is Target.NEXT:
+            count = self.spec.setpoints.count
+            for row, i in enumerate(group):
+                if i in self.setpoints:
+                    times, positions = self._ahead(i, t_ms, count + 1)
+                    if len(times) == count + 1:
+                        targets[row] = positions[count]
+        return targets
+
+    def _constraints(
+        self, t_ms: int, group: Sequence[int]
+    ) -> tuple[Array, Array, Array, Array] | None:
+        """The next `count` setpoints of each aircraft as circles at the local steps that
+        coincide with them in time (eqs. 23-26)."""
+        sp = self.spec.setpoints
+        c_d = self.spec.local_layer.period_ms
+        horizon = self.spec.local_layer.horizon
+        rows, steps, centers = [], [], []
+        for row, i in enumerate(group):
+            if i not in self.setpoints:
+                continue
+            times, positions = self._ahead(i, t_ms, sp.count)
+            for t_s, pos in zip(times, positions, strict=True):
+                k, rem = divmod(int(t_s) - t_ms, c_d)
+                if rem == 0 and 1 <= k <= horizon:
+                    rows.append(row)
+                    steps.append(k)
+                    centers.append(pos)
+        if not rows:
+            return None
+        return (
+            np.array(rows),
+            np.array(steps),
+            np.array(centers).reshape(-1, 2),
+            np.full(len(rows), sp.radius_m),
+        )
+
+
+def _destinations(scenario: Scenario) -> Array:
+    return np.array(
+        [[a.destination.x, a.destination.y] for a in scenario.aircraft], dtype=float
+    ).reshape(len(scenario.aircraft), 2)
+
+
+def build_controller(
+    spec: Controller, scenario: Scenario
+) -> SingleLevelController | BiLevelController:
+    if isinstance(spec, SingleLevel):
+        return SingleLevelController(spec, scenario)
+    return BiLevelController(spec, scenario)

@@ -1,0 +1,69 @@
+"""The plant: the "real" aircraft, integrated exactly at the scenario's step with the inputs held
+since the last local (or single-level) solve. It is the ground truth of every metric."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atcctl.model import dynamics
+from atcctl.model.scenario import Scenario
+
+Array = NDArray[np.float64]
+
+
+def initial_states(scenario: Scenario) -> Array:
+    return np.array(
+        [[a.position.x, a.position.y, a.speed_mps, a.heading_rad] for a in scenario.aircraft],
+        dtype=float,
+    ).reshape(len(scenario.aircraft), 4)
+
+
+@dataclass
+class Plant:
+    """All aircraft of the scenario; an aircraft that has arrived leaves (``active`` False)."""
+
+    scenario: Scenario
+    states: Array = field(init=False)
+    inputs: Array = field(init=False)
+    active: NDArray[np.bool_] = field(init=False)
+    arrival_ms: list[int | None] = field(init=False)
+
+    def __post_init__(self) -> None:
+        n = len(self.scenario.aircraft)
+        self.states = initial_states(self.scenario)
+        self.inputs = np.zeros((n, 2))
+        self.active = np.ones(n, dtype=bool)
+        self.arrival_ms = [None] * n
+        self.destinations = np.array(
+            [[a.destination.x, a.destination.y] for a in self.scenario.aircraft], dtype=float
+        ).reshape(n, 2)
+
+    @property
+    def names(self) -> list[str]:
+        return [a.name for a in self.scenario.aircraft]
+
+    def active_indices(self) -> NDArray[np.int64]:
+        return np.flatnonzero(self.active).astype(np.int64)
+
+    def hold(self, index: int, inputs: Array) -> None:
+        self.inputs[index] = inputs
+
+    def step(self, dt_s: float) -> None:
+        idx = self.active_indices()
+        if idx.size:
+            self.states[idx] = dynamics.step(self.states[idx], self.inputs[idx], dt_s)
+
+    def check_arrivals(self, t_ms: int) -> list[int]:
+        """Aircraft within the arrival radius of their destination leave; returns them."""
+        idx = self.active_indices()
+        gone: list[int] = []
+        if idx.size:
+            d = np.linalg.norm(self.states[idx, :2] - self.destinations[idx], axis=1)
+            for i in idx[d <= self.scenario.settings.arrival_m]:
+                self.active[i] = False
+                self.arrival_ms[int(i)] = t_ms
+                gone.append(int(i))
+        return gone

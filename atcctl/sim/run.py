@@ -1,0 +1,227 @@
+"""One run: a scenario, a controller, the scheduler and the plant, logged as it goes.
+
+An interrupted run (Ctrl-C) or a solver that fails keeps everything logged until then: the log is
+always closed with the metrics of what ran.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from atcctl.control.controllers import (
+    BiLevelController,
+    PlanRecord,
+    Record,
+    SetpointRecord,
+    SingleLevelController,
+    SolveRecord,
+    build_controller,
+)
+
+if TYPE_CHECKING:
+    from atcctl.io.mcap_log import LogWriter
+from atcctl.model.scenario import BiLevel, Controller, Scenario
+from atcctl.sim.metrics import PlantPath, run_metrics
+from atcctl.sim.plant import Plant
+from atcctl.sim.scheduler import Priority, Scheduler
+
+Array = NDArray[np.float64]
+
+_PRIORITY = {"global": Priority.GLOBAL, "setpoint": Priority.SETPOINT, "local": Priority.LOCAL}
+
+
+@dataclass(frozen=True)
+class Progress:
+    t_ms: int
+    end_ms: int
+    solves: int
+    worst_margin: float  # largest solve time / period so far
+    active: int
+
+
+@dataclass(frozen=True)
+class RunResult:
+    scenario: Scenario
+    controller: Controller
+    path: PlantPath
+    arrival_ms: list[int | None]
+    solves: list[dict[str, Any]]
+    layers: list[dict[str, Any]]
+    metrics: dict[str, Any]
+    interrupted: bool
+    log: Path | None
+
+
+def layer_table(spec: Controller) -> list[dict[str, Any]]:
+    return [
+        {
+            "layer": layer.name,
+            "role": str(layer.role),
+            "period_ms": layer.period_ms,
+            "horizon": layer.horizon,
+        }
+        for layer in spec.layers
+    ]
+
+
+@dataclass
+class _Recorder:
+    """Plant samples and solve statistics, kept for the metrics and written to the log."""
+
+    names: list[str]
+    log: LogWriter | None
+    times: list[int] = field(default_factory=list)
+    states: list[Array] = field(default_factory=list)
+    inputs: list[Array] = field(default_factory=list)
+    solves: list[dict[str, Any]] = field(default_factory=list)
+    worst_margin: float = 0.0
+
+    def sample(self, t_ms: int, plant: Plant) -> None:
+        n = len(self.names)
+        s = np.full((n, 4), np.nan)
+        u = np.full((n, 2), np.nan)
+        idx = plant.active_indices()
+        s[idx], u[idx] = plant.states[idx], plant.inputs[idx]
+        self.times.append(t_ms)
+        self.states.append(s)
+        self.inputs.append(u)
+        if self.log is not None:
+            self.log.plant(t_ms, [self.names[i] for i in idx], plant.states[idx], plant.inputs[idx])
+
+    def record(self, rec: Record) -> None:
+        names = [self.names[i] for i in rec.aircraft]
+        if isinstance(rec, SolveRecord):
+            r = rec.result
+            stats = {
+                "status": str(r.status),
+                "iterations": r.iterations,
+                "objective": r.objective,
+                "violation": r.violation,
+                "kkt": r.kkt,
+                "build_time_s": r.build_time,
+                "solve_time_s": r.solve_time,
+                "total_time_s": r.total_time,
+                "elastic": r.elastic,
+                "backend": r.backend,
+                "failed": rec.failed,
+            }
+            self.solves.append(
+                {
+                    "t_ms": rec.t_ms,
+                    "layer": rec.layer,
+                    "role": str(rec.role),
+                    "aircraft": names,
+                    **stats,
+                }
+            )
+            if self.log is not None:
+                self.log.solve(rec.t_ms, rec.layer, str(rec.role), names, stats)
+                if rec.failed:
+                    self.log.event(
+                        rec.t_ms,
+                        "solver_failure",
+                        {"layer": rec.layer, "aircraft": names, "status": str(r.status)},
+                    )
+        elif isinstance(rec, PlanRecord):
+            if self.log is not None:
+                self.log.plan(
+                    rec.t_ms, rec.layer, str(rec.role), names, rec.states, rec.inputs, rec.period_ms
+                )
+        elif isinstance(rec, SetpointRecord) and self.log is not None:
+            self.log.setpoints(rec.t_ms, names, rec.times_ms, rec.positions, rec.radius_m)
+
+    def path(self) -> PlantPath:
+        n = len(self.names)
+        return PlantPath(
+            times_ms=np.array(self.times, dtype=np.int64),
+            names=self.names,
+            states=np.array(self.states).reshape(len(self.times), n, 4),
+            inputs=np.array(self.inputs).reshape(len(self.times), n, 2),
+        )
+
+
+def run(
+    scenario: Scenario,
+    spec: Controller,
+    log_path: Path | None = None,
+    progress: Callable[[Progress], None] | None = None,
+) -> RunResult:
+    plant = Plant(scenario)
+    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario)
+    layers = layer_table(spec)
+    derived = spec.derived_from
+    log = None
+    if log_path:
+        from atcctl.io.mcap_log import LogWriter
+
+        log = LogWriter(log_path, scenario, spec.name, derived, layers)
+    rec = _Recorder(plant.names, log)
+    scheduler = Scheduler()
+    end_ms = scenario.settings.duration_cap_ms
+    step_ms = scenario.settings.step_ms
+    periods = {layer["layer"] + layer["role"]: layer["period_ms"] for layer in layers}
+
+    def controller_event(callback: Callable[[int, Plant], list[Record]]) -> Callable[[int], None]:
+        def fire(t_ms: int) -> None:
+            if t_ms >= end_ms:
+                return
+            for r in callback(t_ms, plant):
+                rec.record(r)
+                if isinstance(r, SolveRecord):
+                    period = periods[r.layer + str(r.role)] / 1000.0
+                    rec.worst_margin = max(rec.worst_margin, r.result.total_time / period)
+
+        return fire
+
+    for event in controller.events():
+        scheduler.every(
+            event.period_ms,
+            _PRIORITY[event.kind],
+            controller_event(event.callback),
+            name=event.kind,
+        )
+
+    def plant_step(t_ms: int) -> None:
+        rec.sample(t_ms, plant)
+        for i in plant.check_arrivals(t_ms):
+            if log is not None:
+                log.event(t_ms, "arrival", {"aircraft": plant.names[i]})
+        if t_ms < end_ms:
+            plant.step(step_ms / 1000.0)
+        if progress is not None:
+            progress(
+                Progress(t_ms, end_ms, len(rec.solves), rec.worst_margin, int(plant.active.sum()))
+            )
+
+    scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
+    interrupted = False
+    try:
+        scheduler.run(end_ms, stop=lambda: not plant.active.any())
+    except KeyboardInterrupt:
+        interrupted = True
+        if log is not None:
+            log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
+    finally:
+        path = rec.path()
+        metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers)
+        metrics["interrupted"] = interrupted
+        if log is not None:
+            for ev in metrics["intrusions"]:
+                log.event(int(ev["start_s"] * 1000), "intrusion", ev)
+            for ev in metrics["los_events"]:
+                log.event(int(ev["start_s"] * 1000), "loss_of_separation", ev)
+            log.metrics(metrics)
+            log.close()
+    return RunResult(
+        scenario, spec, path, plant.arrival_ms, rec.solves, layers, metrics, interrupted, log_path
+    )
+
+
+def is_bilevel(spec: Controller) -> bool:
+    return isinstance(spec, BiLevel)

@@ -1,0 +1,92 @@
+"""The discrete-event multirate scheduler (CONTROL.md "The multirate scheduler").
+
+SimPy-sized: an event heap keyed ``(time, priority, sequence)``. Time is exact integer
+milliseconds; a periodic event's k-th firing is at ``start + k·period`` computed by
+multiplication, so nothing accumulates. Events at the same instant run in priority order (global
+solve, setpoint advance, local solve, plant step, log), and in the order they were scheduled
+within a priority: every run is repeatable.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+
+class Priority(IntEnum):
+    GLOBAL = 0
+    SETPOINT = 1
+    LOCAL = 2
+    PLANT = 3
+    LOG = 4
+
+
+@dataclass(order=True)
+class _Entry:
+    time_ms: int
+    priority: int
+    sequence: int
+    event: _Periodic = field(compare=False)
+    firing: int = field(compare=False)
+
+
+@dataclass
+class _Periodic:
+    name: str
+    start_ms: int
+    period_ms: int
+    action: Callable[[int], None]
+    active: bool = True
+
+
+class Scheduler:
+    def __init__(self) -> None:
+        self._heap: list[_Entry] = []
+        self._sequence = 0
+        self.now_ms = 0
+        self.fired = 0
+
+    def every(
+        self,
+        period_ms: int,
+        priority: Priority,
+        action: Callable[[int], None],
+        *,
+        start_ms: int = 0,
+        name: str = "",
+    ) -> _Periodic:
+        """Run ``action(t)`` at start, start + period, start + 2·period, …"""
+        if period_ms <= 0:
+            raise ValueError(f"a period must be a positive number of ms, found {period_ms}")
+        event = _Periodic(name or getattr(action, "__name__", "event"), start_ms, period_ms, action)
+        self._push(event, 0, priority)
+        return event
+
+    def _push(self, event: _Periodic, firing: int, priority: int) -> None:
+        time_ms = event.start_ms + firing * event.period_ms
+        heapq.heappush(self._heap, _Entry(time_ms, priority, self._sequence, event, firing))
+        self._sequence += 1
+
+    def cancel(self, event: _Periodic) -> None:
+        event.active = False
+
+    def run(self, until_ms: int, stop: Callable[[], bool] | None = None) -> int:
+        """Fire events with time ≤ ``until_ms`` in order, until ``stop()`` says so after an
+        instant has completed. Returns the time reached."""
+        while self._heap and self._heap[0].time_ms <= until_ms:
+            entry = heapq.heappop(self._heap)
+            if not entry.event.active:
+                continue
+            self.now_ms = entry.time_ms
+            entry.event.action(entry.time_ms)
+            self.fired += 1
+            self._push(entry.event, entry.firing + 1, entry.priority)
+            if (
+                stop is not None
+                and (not self._heap or self._heap[0].time_ms > self.now_ms)
+                and stop()
+            ):
+                break
+        return self.now_ms
