@@ -10,10 +10,19 @@ from typing import Annotated
 import typer
 from rich.console import Console
 from rich.markdown import Markdown
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from atcctl import __version__
 from atcctl.check import FileReport, all_codes, check_file
 from atcctl.diagnostics import did_you_mean, render, summary_line
+from atcctl.io.mcap_log import LogError, read_log
+from atcctl.lang.compile import compile_source
+from atcctl.model.resolve import DERIVABLE, derive_controller
+from atcctl.model.scenario import Controller, Scenario
+from atcctl.report.summary import add_reductions, compare_table, result_document, run_summary
+from atcctl.sim.replay import metrics_from_log
+from atcctl.sim.run import Progress as RunProgress
+from atcctl.sim.run import RunResult, run
 
 EXIT_OK = 0
 EXIT_ERRORS = 1
@@ -129,6 +138,206 @@ def lint(
     if unreadable:
         raise typer.Exit(EXIT_USAGE)
     raise typer.Exit(EXIT_ERRORS if any(r.errors for r in reports) else EXIT_OK)
+
+
+# --- run, compare, report -------------------------------------------------------------------
+
+
+def _consoles() -> tuple[Console, Console]:
+    out = Console(highlight=False)
+    if not out.is_terminal:
+        out = Console(highlight=False, width=132)  # tables stay readable in files and pipes
+    return out, Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+def _load(path: Path, err: Console) -> Scenario:
+    """The compiled scenario, or the file's diagnostics and exit 1 (2 when unreadable)."""
+    try:
+        report = check_file(path)
+    except OSError as e:
+        err.print(f"[bold red]error[/bold red]: cannot read '{path}': {e.strerror or e}")
+        raise typer.Exit(EXIT_USAGE) from None
+    if report.scenario is None:
+        for d in report.diagnostics:
+            err.print(render(d, {report.path: report.source}))
+        err.print(
+            f"{report.path}: {summary_line(list(report.diagnostics))}; fix the errors first "
+            f"(atcctl lint {report.path})"
+        )
+        raise typer.Exit(EXIT_ERRORS)
+    return report.scenario
+
+
+def _controller(scenario: Scenario, name: str | None, err: Console) -> Controller:
+    if name is None:
+        found = scenario.default_controller()
+        if found is None:
+            err.print(
+                "error: the file defines several controllers and none is called 'blc'; "
+                "choose one with --controller: " + ", ".join(c.name for c in scenario.controllers)
+            )
+            raise typer.Exit(EXIT_USAGE)
+        return found
+    spec = derive_controller(scenario, name)
+    if spec is None:
+        known = [c.name for c in scenario.controllers]
+        guess = did_you_mean(name, known + list(DERIVABLE))
+        err.print(
+            f"error: the file has no controller '{name}'"
+            + (f"; did you mean '{guess}'?" if guess else "")
+            + f" (defined: {', '.join(known)}"
+            + (
+                "; derivable: " + ", ".join(DERIVABLE)
+                if len(scenario.bilevel_controllers()) == 1
+                else ""
+            )
+            + ")"
+        )
+        raise typer.Exit(EXIT_USAGE)
+    return spec
+
+
+def _run_one(
+    scenario: Scenario, spec: Controller, out: Path | None, err: Console, label: str
+) -> RunResult:
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    end_s = scenario.settings.duration_cap_ms / 1000.0
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    ) as bar:
+        task = bar.add_task(label, total=end_s, info="")
+        last = [0.0]
+
+        def progress(p: RunProgress) -> None:
+            t = p.t_ms / 1000.0
+            if t - last[0] >= end_s / 500 or p.active == 0:
+                last[0] = t
+                bar.update(
+                    task,
+                    completed=t,
+                    info=f"t {t:,.0f}/{end_s:,.0f} s  "
+                    f"{p.solves} solves  worst solve/period {p.worst_margin:.1%}  "
+                    f"{p.active} flying",
+                )
+
+        return run(scenario, spec, out, progress)
+
+
+def _default_log(directory: Path, scenario_path: Path, controller: str) -> Path:
+    return directory / f"{scenario_path.stem}.{controller}.mcap"
+
+
+@app.command("run")
+def run_command(
+    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to run.")],
+    controller: Annotated[
+        str | None, typer.Option("--controller", "-c", help="Default: blc, else the only one.")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="The MCAP log (default runs/FILE.NAME.mcap).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+) -> None:
+    """Run a scenario with one controller, log it to MCAP and print a summary.
+
+    Ctrl-C stops the run cleanly: the summary of what ran and a valid, finished log.
+    """
+    stdout, err = _consoles()
+    scenario = _load(file, err)
+    spec = _controller(scenario, controller, err)
+    log = out or _default_log(Path("runs"), file, spec.name)
+    result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
+    doc = result_document(result.metrics, spec.name, spec.derived_from, str(log))
+    if as_json:
+        stdout.print_json(
+            json.dumps({"file": str(file), "scenario": scenario.title, "results": [doc]})
+        )
+    else:
+        stdout.print(run_summary(doc, scenario.title or file.name))
+    raise typer.Exit(130 if result.interrupted else EXIT_OK)
+
+
+@app.command()
+def compare(
+    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to run.")],
+    controllers: Annotated[
+        str, typer.Option("--controllers", help="Comma-separated, e.g. blc,sl-ac,sl-rc,sl-dc.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the logs.")] = Path(
+        "runs"
+    ),
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+) -> None:
+    """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
+    against SL-AC when SL-AC is among them). One MCAP log per controller."""
+    stdout, err = _consoles()
+    scenario = _load(file, err)
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    if not names:
+        err.print("error: --controllers needs at least one name")
+        raise typer.Exit(EXIT_USAGE)
+    specs = [_controller(scenario, n, err) for n in names]
+    results = []
+    interrupted = False
+    for spec in specs:
+        log = _default_log(out, file, spec.name)
+        result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
+        results.append(result_document(result.metrics, spec.name, spec.derived_from, str(log)))
+        if result.interrupted:
+            interrupted = True
+            break
+    add_reductions(results)
+    if as_json:
+        stdout.print_json(
+            json.dumps({"file": str(file), "scenario": scenario.title, "results": results})
+        )
+    else:
+        stdout.print(compare_table(results, scenario.title or file.name))
+        for r in results:
+            stdout.print(f"[dim]{r['controller']}: {r['log']}[/dim]")
+    raise typer.Exit(130 if interrupted else EXIT_OK)
+
+
+@app.command()
+def report(
+    log: Annotated[Path, typer.Argument(help="An MCAP log written by run or compare.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+) -> None:
+    """The summary of a run, rebuilt from its log alone."""
+    stdout, err = _consoles()
+    try:
+        logged = read_log(log)
+    except OSError as e:
+        err.print(f"[bold red]error[/bold red]: cannot read '{log}': {e.strerror or e}")
+        raise typer.Exit(EXIT_USAGE) from None
+    except LogError as e:
+        err.print(f"[bold red]error[/bold red]: {e}")
+        raise typer.Exit(EXIT_ERRORS) from None
+    compiled = compile_source(logged.source, logged.path)
+    if compiled.scenario is None:
+        err.print(f"error: the scenario stored in {log} no longer compiles")
+        raise typer.Exit(EXIT_ERRORS)
+    scenario = compiled.scenario
+    metrics = metrics_from_log(logged, scenario)
+    doc = result_document(metrics, logged.controller, logged.derived_from, str(log))
+    if not logged.complete:
+        err.print(
+            f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what "
+            "it had logged"
+        )
+    if as_json:
+        stdout.print_json(
+            json.dumps({"file": logged.path, "scenario": scenario.title, "results": [doc]})
+        )
+    else:
+        stdout.print(run_summary(doc, scenario.title or logged.path))
 
 
 def main() -> None:

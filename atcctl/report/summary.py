@@ -1,0 +1,190 @@
+"""The summary of a run as data (the ``--json`` shape) and as rich tables.
+
+``run`` and ``report`` both go through ``result_document``, so a summary rebuilt from a log is
+the same as the one printed when the run ended.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from rich.console import Group, RenderableType
+from rich.table import Table
+from rich.text import Text
+
+
+def result_document(
+    metrics: Mapping[str, Any], controller: str, derived_from: str | None, log: str | None
+) -> dict[str, Any]:
+    """One entry of ``results`` in the JSON output (see the README)."""
+    return {
+        "controller": controller,
+        "derived": derived_from is not None,
+        "derived_from": derived_from,
+        "log": log,
+        "interrupted": bool(metrics.get("interrupted", False)),
+        "simulated_s": metrics["simulated_s"],
+        "max_intrusion_m": metrics["max_intrusion_m"],
+        "intrusions": metrics["intrusions"],
+        "min_separation_m": metrics["min_separation_m"],
+        "los_events": metrics["los_events"],
+        "aircraft": metrics["aircraft"],
+        "compute": metrics["compute"],
+        "reduction_vs_sl_ac": None,
+    }
+
+
+def add_reductions(results: list[dict[str, Any]]) -> None:
+    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC for every controller, when SL-AC ran."""
+    base = next((r for r in results if r["controller"] == "sl-ac"), None)
+    if base is None:
+        return
+    t_ac = base["compute"]["total_s"]
+    for r in results:
+        r["reduction_vs_sl_ac"] = (t_ac - r["compute"]["total_s"]) / t_ac if t_ac > 0 else None
+
+
+def _km(m: float | None) -> str:
+    return "—" if m is None else f"{m / 1000:.3f} km"
+
+
+def _s(s: float | None) -> str:
+    if s is None:
+        return "—"
+    return f"{s * 1000:.1f} ms" if s < 1 else f"{s:.2f} s"
+
+
+def _time(s: float | None) -> str:
+    if s is None:
+        return "not arrived"
+    return f"{s:.0f} s ({s / 60:.1f} min)"
+
+
+def run_summary(doc: Mapping[str, Any], title: str) -> RenderableType:
+    derived = f" (derived from {doc['derived_from']})" if doc["derived"] else ""
+    head = Text(f"{title}: controller {doc['controller']}{derived}", style="bold")
+    if doc["interrupted"]:
+        head.append(f"  — interrupted at {doc['simulated_s']:.0f} s", style="bold yellow")
+    aircraft = Table(title="aircraft", title_justify="left")
+    for col in ("aircraft", "path length", "final distance", "arrival", "fuel"):
+        aircraft.add_column(col, justify="left" if col == "aircraft" else "right")
+    for a in doc["aircraft"]:
+        aircraft.add_row(
+            a["name"],
+            _km(a["path_length_m"]),
+            _km(a["final_distance_m"]),
+            _time(a["arrival_time_s"]),
+            f"{a['fuel_kg']:,.0f} kg",
+        )
+    safety = Table(title="safety", title_justify="left", show_header=False)
+    safety.add_column("what")
+    safety.add_column("value", justify="right")
+    safety.add_row("largest intrusion into a forbidden area", _km(doc["max_intrusion_m"]))
+    safety.add_row("smallest separation", _km(doc["min_separation_m"]))
+    safety.add_row("loss-of-separation intervals", str(len(doc["los_events"])))
+    for ev in doc["los_events"][:10]:
+        safety.add_row(
+            f"  {ev['pair'][0]}–{ev['pair'][1]} {ev['start_s']:.0f}–{ev['end_s']:.0f} s",
+            f"min {_km(ev['min_m'])}",
+        )
+    compute = Table(title="compute per layer", title_justify="left")
+    for col in (
+        "layer",
+        "role",
+        "period",
+        "N",
+        "solves",
+        "SQP it.",
+        "total",
+        "mean",
+        "max",
+        "max/period",
+        "elastic",
+        "failed",
+    ):
+        compute.add_column(col, justify="left" if col in ("layer", "role") else "right")
+    for layer in doc["compute"]["layers"]:
+        compute.add_row(
+            layer["layer"],
+            layer["role"],
+            f"{layer['period_s']:g} s",
+            str(layer["horizon"]),
+            str(layer["solves"]),
+            str(layer["sqp_iterations"]),
+            _s(layer["total_s"]),
+            _s(layer["mean_s"]),
+            _s(layer["max_s"]),
+            f"{layer['realtime_margin']:.2%}",
+            str(layer["elastic"]),
+            str(layer["failures"]),
+        )
+    parts: list[RenderableType] = [
+        head,
+        aircraft,
+        safety,
+        compute,
+        Text(f"total compute {_s(doc['compute']['total_s'])}"),
+    ]
+    if doc["log"]:
+        parts.append(Text(f"log: {doc['log']}", style="dim"))
+    return Group(*parts)
+
+
+def compare_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
+    table = Table(title=title, title_justify="left")
+    table.add_column("")
+    for r in results:
+        table.add_column(r["controller"] + (" *" if r["derived"] else ""), justify="right")
+
+    def row(label: str, values: Sequence[str]) -> None:
+        table.add_row(label, *values)
+
+    row("largest intrusion", [_km(r["max_intrusion_m"]) for r in results])
+    row("smallest separation", [_km(r["min_separation_m"]) for r in results])
+    row("loss-of-separation intervals", [str(len(r["los_events"])) for r in results])
+    row("path length (sum)", [_km(sum(a["path_length_m"] for a in r["aircraft"])) for r in results])
+    row(
+        "arrived",
+        [
+            f"{sum(a['arrival_time_s'] is not None for a in r['aircraft'])}/{len(r['aircraft'])}"
+            for r in results
+        ],
+    )
+    row(
+        "last arrival",
+        [
+            _time(
+                max(
+                    (a["arrival_time_s"] for a in r["aircraft"] if a["arrival_time_s"] is not None),
+                    default=None,
+                )
+            )
+            for r in results
+        ],
+    )
+    row("fuel (sum)", [f"{sum(a['fuel_kg'] for a in r['aircraft']):,.0f} kg" for r in results])
+    row("solves", [str(sum(x["solves"] for x in r["compute"]["layers"])) for r in results])
+    row("total compute", [_s(r["compute"]["total_s"]) for r in results])
+    row(
+        "max solve",
+        [_s(max((x["max_s"] for x in r["compute"]["layers"]), default=0.0)) for r in results],
+    )
+    row(
+        "elastic / failed",
+        [
+            f"{sum(x['elastic'] for x in r['compute']['layers'])} / "
+            f"{sum(x['failures'] for x in r['compute']['layers'])}"
+            for r in results
+        ],
+    )
+    row(
+        "reduction vs SL-AC (eq. 29)",
+        [
+            "—" if r["reduction_vs_sl_ac"] is None else f"{r['reduction_vs_sl_ac']:.1%}"
+            for r in results
+        ],
+    )
+    if any(r["derived"] for r in results):
+        table.caption = "* derived from the file's bi-level controller (LANGUAGE.md)"
+    return table
