@@ -14,11 +14,12 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from atcctl import __version__
 from atcctl.check import FileReport, all_codes, check_file
-from atcctl.diagnostics import did_you_mean, render, summary_line
+from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.io.mcap_log import LogError, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.resolve import DERIVABLE, derive_controller
 from atcctl.model.scenario import Controller, Scenario
+from atcctl.report.render import render
 from atcctl.report.summary import add_reductions, compare_table, result_document, run_summary
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
@@ -27,6 +28,7 @@ from atcctl.sim.run import RunResult, run
 EXIT_OK = 0
 EXIT_ERRORS = 1
 EXIT_USAGE = 2
+MAX_RENDERED = 100  # diagnostics drawn per file; a garbage file must not print megabytes
 
 app = typer.Typer(
     add_completion=False,
@@ -57,16 +59,16 @@ def _main(
     """atcctl: compile, check, run and compare air-traffic scenarios (.atc files)."""
 
 
-def _explain(code: str, out: Console) -> int:
+def _explain(code: str, out: Console, err: Console) -> int:
     codes = all_codes()
     info = codes.get(code.upper())
     if info is None:
         guess = did_you_mean(code.upper(), codes)
-        out.print(
+        err.print(
             f"error: unknown diagnostic code '{code}'"
             + (f"; did you mean {guess}?" if guess else "")
         )
-        out.print("known codes: " + ", ".join(sorted(codes)))
+        err.print("known codes: " + ", ".join(sorted(codes)))
         return EXIT_USAGE
     out.print(f"[bold]{info.code}[/bold] ({info.name}, {info.severity}): {info.summary}\n")
     out.print(Markdown(info.explanation))
@@ -96,7 +98,7 @@ def lint(
     out = Console(highlight=False, soft_wrap=True)
     err = Console(stderr=True, highlight=False, soft_wrap=True)
     if explain is not None:
-        raise typer.Exit(_explain(explain, out))
+        raise typer.Exit(_explain(explain, out, err))
     if not files:
         err.print("error: give one or more .atc files to check (or --explain CODE)")
         raise typer.Exit(EXIT_USAGE)
@@ -130,8 +132,13 @@ def lint(
         )
     else:
         for r in reports:
-            for d in r.diagnostics:
+            for d in r.diagnostics[:MAX_RENDERED]:
                 out.print(render(d, {r.path: r.source}))
+            if len(r.diagnostics) > MAX_RENDERED:
+                out.print(
+                    f"{r.path}: {len(r.diagnostics) - MAX_RENDERED} more diagnostics not "
+                    "shown (--format json lists them all)\n"
+                )
         all_diags = [d for r in reports for d in r.diagnostics]
         checked = f"{len(reports)} file{'s' * (len(reports) != 1)} checked"
         out.print(f"{checked}: {summary_line(all_diags)}")

@@ -1,19 +1,17 @@
 """Diagnostics as data: a code, a severity, a one-line message, a source span and a hint.
 
-One object renders as text (rustc/ruff style: ``error[E101]: …``, ``--> file:line:col``, the
-source line, a caret under the span, ``help: …``) and as JSON. Library code returns diagnostics;
-only the CLI prints them.
+Pure data (``atcctl.report.render`` draws them rustc/ruff style: ``error[E101]: …``,
+``--> file:line:col``, the source line, a caret under the span, ``help: …``; ``to_dict`` is the
+JSON form). Library code returns diagnostics; only the CLI prints them.
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
-
-from rich.text import Text
 
 
 class Severity(StrEnum):
@@ -90,49 +88,6 @@ def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
     """The closest candidate to a misspelt word, if one is close enough."""
     matches = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=0.6)
     return matches[0] if matches else None
-
-
-_STYLE = {Severity.ERROR: "bold red", Severity.WARNING: "bold yellow"}
-
-
-def render(diagnostic: Diagnostic, sources: Mapping[str, str]) -> Text:
-    """Render one diagnostic like rustc/ruff; ``Text.plain`` is the uncoloured form."""
-    out = Text()
-    out.append(f"{diagnostic.severity}[{diagnostic.code}]", style=_STYLE[diagnostic.severity])
-    out.append(f": {diagnostic.message}\n", style="bold")
-    span = diagnostic.span
-    if span is not None:
-        lines = sources.get(span.path, "").splitlines()
-        gutter = " " * len(str(span.line))
-        out.append(f"{gutter}--> ", style="bold blue")
-        out.append(f"{span.path}:{span.line}:{span.column}\n")
-        if 1 <= span.line <= len(lines):
-            source_line = lines[span.line - 1].expandtabs(1)
-            end = span.end_column if span.end_line == span.line else len(source_line) + 1
-            width = max(1, min(end, len(source_line) + 1) - span.column)
-            out.append(f"{gutter} |\n", style="bold blue")
-            out.append(f"{span.line} | ", style="bold blue")
-            out.append(f"{source_line}\n")
-            out.append(f"{gutter} | ", style="bold blue")
-            out.append(
-                " " * (span.column - 1) + "^" * width + "\n", style=_STYLE[diagnostic.severity]
-            )
-            out.append(f"{gutter} |\n", style="bold blue")
-    for note in diagnostic.notes:
-        out.append("note", style="bold")
-        out.append(f": {note}\n")
-    if diagnostic.hint:
-        out.append("help", style="bold cyan")
-        out.append(f": {diagnostic.hint}\n")
-    return out
-
-
-def render_all(diagnostics: Sequence[Diagnostic], sources: Mapping[str, str]) -> Text:
-    out = Text()
-    for d in diagnostics:
-        out.append_text(render(d, sources))
-        out.append("\n")
-    return out
 
 
 def summary_line(diagnostics: Sequence[Diagnostic]) -> str:

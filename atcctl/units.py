@@ -53,6 +53,7 @@ UNITS: dict[str, Unit] = {
         Unit("km/h", Dimension.SPEED, 1000.0 / 3600.0),
         Unit("m/s2", Dimension.ACCELERATION, 1.0),
         Unit("m/s^2", Dimension.ACCELERATION, 1.0),
+        Unit("m/s²", Dimension.ACCELERATION, 1.0),
         Unit("deg/s", Dimension.TURN_RATE, DEG),
         Unit("rad/s", Dimension.TURN_RATE, 1.0),
     )
@@ -68,7 +69,3 @@ EXAMPLES: dict[Dimension, str] = {
     Dimension.TURN_RATE: "deg/s or rad/s",
     Dimension.NONE: "no unit",
 }
-
-
-def units_of(dimension: Dimension) -> list[str]:
-    return [u.name for u in UNITS.values() if u.dimension is dimension]

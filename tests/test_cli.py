@@ -68,3 +68,35 @@ def test_explain() -> None:
 def test_version() -> None:
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0 and result.output.startswith("atcctl ")
+
+
+def test_not_a_regular_file_is_a_usage_error(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["lint", "/dev/zero", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "not a regular file" in result.output and "a directory" in result.output
+
+
+def test_line_endings_and_unicode_separators(tmp_path: Path) -> None:
+    lines = [
+        "# a comment with\u2028 a line separator and a \f form feed",
+        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s  destination (9, 0) km }",
+        "layer L { period 30 s  horizon 4  speed 200 m/s  turn ±0.5 deg/s  hedding 3 }",
+        "controller c { layer L }",
+    ]
+    for sep in ("\n", "\r\n", "\r"):
+        f = tmp_path / "le.atc"
+        f.write_bytes(sep.join(lines).encode())
+        result = runner.invoke(app, ["lint", str(f)])
+        assert result.exit_code == 1
+        assert f"{f}:3:67" in result.output
+        assert "3 | layer L {" in result.output
+
+
+def test_output_of_a_garbage_file_is_capped(tmp_path: Path) -> None:
+    f = tmp_path / "braces.atc"
+    f.write_text("}" * 5000)
+    result = runner.invoke(app, ["lint", str(f)])
+    assert result.exit_code == 1
+    assert result.output.count("error[E003]") == 100
+    assert "4900 more diagnostics not shown" in result.output
+    assert len(result.output) < 200_000

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from atcctl.check import all_codes, check_file, check_source
-from atcctl.diagnostics import render_all
 from atcctl.lang.source import MAX_SOURCE_BYTES
+from atcctl.report.render import render_all
 
 CORPUS = Path(__file__).parent / "corpus"
 CASES = sorted(CORPUS.glob("*.atc"))

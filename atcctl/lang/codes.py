@@ -4,6 +4,7 @@ for ``atcctl lint --explain CODE``. The model's design rules have theirs in ``at
 from __future__ import annotations
 
 from atcctl.diagnostics import CodeInfo, Severity
+from atcctl.lang.source import MAX_SOURCE_BYTES
 
 _E = Severity.ERROR
 
@@ -64,7 +65,8 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         "file-too-large",
         _E,
         "the file exceeds the size limit",
-        "atcctl reads scenario files of at most 1 MiB; a larger file is almost certainly "
+        f"atcctl reads scenario files of at most {MAX_SOURCE_BYTES >> 20} MiB; a larger file is "
+        "almost certainly "
         "not a scenario. Split generated scenarios or check the path.",
     ),
     CodeInfo(

@@ -17,7 +17,15 @@ from typing import TypeVar
 from atcctl.diagnostics import Diagnostic, Severity, Span, did_you_mean, sort_key
 from atcctl.lang import ast
 from atcctl.lang.parser import ParseResult, parse
-from atcctl.lang.schema import BLOCK_EXAMPLES, BLOCK_KINDS, SCHEMAS, Key, ValueKind
+from atcctl.lang.schema import (
+    BLOCK_EXAMPLES,
+    BLOCK_KINDS,
+    SCHEMAS,
+    Key,
+    ValueKind,
+    article,
+    required_keys,
+)
 from atcctl.model.resolve import declared_horizon, local_horizon_for, resolve_layer
 from atcctl.model.scenario import (
     Aircraft,
@@ -42,6 +50,8 @@ from atcctl.units import EXAMPLES, UNITS
 
 T = TypeVar("T")
 
+MAX_MILLISECONDS = 10**12  # about 31 years: beyond any scenario, far below float precision loss
+
 
 @dataclass
 class CompileResult:
@@ -64,10 +74,11 @@ def compile_source(source: str, path: str) -> CompileResult:
 
 def _dedupe(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
     # A layer's broken setting is inherited by every layer that extends it: report it once.
+    # (±X checks X for both ends: one report per code and place is enough.)
     seen: set[tuple[str, Span | None, str]] = set()
     out = []
     for d in sorted(diagnostics, key=sort_key):
-        k = (d.code, d.span, d.message)
+        k = (d.code, d.span, d.message if d.span is None else "")
         if k not in seen:
             seen.add(k)
             out.append(d)
@@ -259,10 +270,8 @@ class _Compiler:
         self.error("E102", message, s.key_span, hint)
         return guess
 
-    def require(
-        self, raw: _Raw, keys: tuple[str, ...], schema: str, owner: str, span: Span
-    ) -> bool:
-        missing = [k for k in keys if k not in raw]
+    def require(self, raw: _Raw, schema: str, owner: str, span: Span) -> bool:
+        missing = [k for k in required_keys(schema) if k not in raw]
         for k in missing:
             if (owner, k) in self.misspelt:
                 continue
@@ -305,6 +314,8 @@ class _Compiler:
         if kind in (ValueKind.COUNT, ValueKind.NUMBER):
             if not isinstance(value, ast.Number):
                 return self.wrong_kind(spec, value, owner)
+            if not self.finite(spec, value, owner):
+                return None
             if value.unit is not None:
                 self.error(
                     "E103",
@@ -364,12 +375,14 @@ class _Compiler:
     ) -> float | None:
         """SI value of ``num`` in ``unit``, checking the unit's dimension against the key's."""
         dim = spec.dimension
+        if not self.finite(spec, num, owner):
+            return None
         if unit is None:
             self.error(
                 "E104",
                 f"expected a unit after {num.text}, e.g. {EXAMPLES[dim]}",
                 num.number_span,
-                f"'{spec.name}' in {owner} is a {dim}: write {spec.example}",
+                f"'{spec.name}' in {owner} is {article(str(dim))}: write {spec.example}",
             )
             return None
         u = UNITS.get(unit)
@@ -377,7 +390,7 @@ class _Compiler:
             guess = did_you_mean(unit, [n for n, x in UNITS.items() if x.dimension is dim])
             self.error(
                 "E105",
-                f"'{unit}' is not a unit: expected a {dim} unit after {num.text}, "
+                f"'{unit}' is not a unit: expected {article(str(dim))} unit after {num.text}, "
                 f"e.g. {EXAMPLES[dim]}",
                 unit_span,
                 f"did you mean '{guess}'?" if guess else f"write {spec.example}",
@@ -386,12 +399,24 @@ class _Compiler:
         if u.dimension is not dim:
             self.error(
                 "E103",
-                f"'{spec.name}' in {owner} expects a {dim}, found '{unit}' (a {u.dimension})",
+                f"'{spec.name}' in {owner} expects {article(str(dim))}, found '{unit}' "
+                f"({article(str(u.dimension))})",
                 unit_span,
-                f"use a {dim} unit: {EXAMPLES[dim]}",
+                f"use {article(str(dim))} unit: {EXAMPLES[dim]}",
             )
             return None
         return u.to_si(num.value)
+
+    def finite(self, spec: Key, num: ast.Number, owner: str) -> bool:
+        if math.isfinite(num.value) and abs(num.value) < 1e300:
+            return True
+        self.error(
+            "E112",
+            f"'{spec.name}' in {owner}: {num.text} is not a finite number",
+            num.number_span,
+            f"e.g. {spec.example}",
+        )
+        return False
 
     def quantity(self, spec: Key, num: ast.Number, owner: str) -> float | None:
         return self.unit_of(spec, num, num.unit, num.unit_span, owner)
@@ -465,12 +490,13 @@ class _Compiler:
             return None
         ms = seconds * 1000.0
         whole = round(ms)
-        if abs(ms - whole) > 1e-6 * max(1.0, abs(ms)) or whole > 10**15:
+        if abs(ms - whole) > 1e-6 or whole < 1 or whole > MAX_MILLISECONDS:
             s = raw[key]
             assert isinstance(s, ast.Setting)
             self.error(
                 "E112",
-                f"'{key}' in {owner} must be a whole number of milliseconds, found {_shown(s)}",
+                f"'{key}' in {owner} must be a whole number of milliseconds from 1 ms to "
+                f"{MAX_MILLISECONDS // 3_600_000:,} h, found {_shown(s)}",
                 s.value.span,
                 "time is exact in atcctl: round it to the millisecond",
             )
@@ -514,9 +540,7 @@ class _Compiler:
     def aircraft(self, b: ast.Block) -> Aircraft | None:
         owner = f"aircraft {b.name}"
         raw = self.collect(b.body, "aircraft", owner)
-        complete = self.require(
-            raw, ("position", "heading", "speed", "destination"), "aircraft", owner, b.head_span
-        )
+        complete = self.require(raw, "aircraft", owner, b.head_span)
         position = self.value_of(raw, "position", "aircraft", owner)
         heading = self.value_of(raw, "heading", "aircraft", owner)
         speed = self.positive(
@@ -533,7 +557,7 @@ class _Compiler:
     def forbidden(self, b: ast.Block) -> ForbiddenArea | None:
         owner = f"forbidden area {b.name}"
         raw = self.collect(b.body, "forbidden", owner)
-        complete = self.require(raw, ("center", "radius"), "forbidden", owner, b.head_span)
+        complete = self.require(raw, "forbidden", owner, b.head_span)
         center = self.value_of(raw, "center", "forbidden", owner)
         radius = self.positive(
             _float(self.value_of(raw, "radius", "forbidden", owner)), raw, "radius", owner
@@ -549,36 +573,44 @@ class _Compiler:
         by_name = {b.name: b for b in blocks if b.name is not None}
         raws: dict[str, _Raw | None] = {}
 
-        def merged(name: str, chain: tuple[str, ...]) -> _Raw | None:
-            if name in raws:
-                return raws[name]
-            b = by_name[name]
-            own = self.collect(b.body, "layer", f"layer {name}")
-            result: _Raw | None = own
-            if b.extends is not None:
-                parent = b.extends
-                if parent in chain or parent == name:
-                    cycle = " → ".join((*chain, name, parent))
+        def merged(name: str) -> _Raw | None:
+            # Follow `extends` up to a layer without one (iteratively: a chain may be long),
+            # then merge back down, remembering every layer on the way.
+            chain: list[str] = []
+            current: str | None = name
+            while current is not None and current not in raws:
+                if current in chain:
+                    b = by_name[chain[-1]]
+                    cycle = " → ".join((*chain[chain.index(current) :], current))
                     self.error(
                         "E111",
-                        f"layer {name} extends itself through {cycle}",
+                        f"layer {chain[-1]} extends itself through {cycle}",
                         b.extends_span,
                         "remove one 'extends' to break the cycle",
                     )
-                    result = None
-                elif parent not in by_name:
-                    result = None
+                    for n in chain:
+                        raws[n] = None
+                    return None
+                chain.append(current)
+                parent = by_name[current].extends
+                if parent is not None and parent not in by_name:
+                    b = by_name[current]
                     if ("layer", parent) not in self.parsed.broken:
                         self.undefined_layer(parent, b.extends_span, by_name)
-                else:
-                    base = merged(parent, (*chain, name))
-                    result = None if base is None else _merge(base, own)
-            raws[name] = result
-            return result
+                    for n in chain:
+                        raws[n] = None
+                    return None
+                current = parent
+            base: _Raw | None = raws[current] if current is not None else {}
+            for n in reversed(chain):
+                own = self.collect(by_name[n].body, "layer", f"layer {n}")
+                base = None if base is None else _merge(base, own)
+                raws[n] = base
+            return raws[name]
 
         out: dict[str, LayerDef] = {}
         for name, b in by_name.items():
-            raw = merged(name, ())
+            raw = merged(name)
             if raw is None:
                 continue
             defn = self.layer(b, raw)
@@ -604,7 +636,7 @@ class _Compiler:
     def layer(self, b: ast.Block, raw: _Raw) -> LayerDef | None:
         assert b.name is not None
         owner = f"layer {b.name}"
-        complete = self.require(raw, ("period", "speed", "turn"), "layer", owner, b.head_span)
+        complete = self.require(raw, "layer", owner, b.head_span)
         period = self.millis(raw, "period", owner, "layer") if "period" in raw else None
         horizon = self.value_of(raw, "horizon", "layer", owner)
         lookahead = self.millis(raw, "lookahead", owner, "layer") if "lookahead" in raw else None
@@ -759,6 +791,8 @@ class _Compiler:
             layer = resolve_layer(defn, Role.SINGLE, n_aircraft)
             return SingleLevel(b.name, layer, span=b.head_span, spans=_spans_of(raw))
         missing = [k for k in ("global", "local", "setpoints") if k not in raw]
+        if missing and all((owner, k) in self.misspelt for k in missing):
+            return None  # `globl rough` already says "did you mean 'global'"
         if missing:
             self.error(
                 "E117",
@@ -806,7 +840,7 @@ class _Compiler:
         raw = self.nested(n)
         where = f"setpoints of {owner}"
         setting = n.setting if isinstance(n, _Nested) else n
-        if not self.require(raw, ("radius",), "setpoints", where, setting.key_span):
+        if not self.require(raw, "setpoints", where, setting.key_span):
             return None
         count = self.value_of(raw, "count", "setpoints", where)
         every = self.millis(raw, "every", where, "setpoints") if "every" in raw else None
@@ -845,6 +879,10 @@ class _Compiler:
 def _merge(base: _Raw, own: _Raw) -> _Raw:
     """``extends``: the parent's settings, then the layer's own; nested blocks merge key by key."""
     out = dict(base)
+    # horizon and lookahead say the same thing: a layer that gives one replaces the other
+    for key, other in (("horizon", "lookahead"), ("lookahead", "horizon")):
+        if key in own:
+            out.pop(other, None)
     for key, value in own.items():
         prev = out.get(key)
         if isinstance(prev, _Nested) and isinstance(value, _Nested):

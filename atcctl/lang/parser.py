@@ -19,7 +19,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 from atcctl.diagnostics import Diagnostic, Severity, Span, did_you_mean
 from atcctl.lang import ast
 from atcctl.lang.schema import ALL_KEYS, BLOCK_EXAMPLES, BLOCK_KINDS, SCHEMAS
-from atcctl.units import UNITS, Dimension
+from atcctl.units import UNITS
 
 MAX_LEXICAL_ERRORS = 50
 
@@ -193,8 +193,6 @@ def _describe(tok: Token) -> str:
         return f"unit '{tok}'"
     if tok.type == "STRING":
         return f"title {tok}"
-    if tok.type == "NAME":
-        return f"'{tok}'"
     return f"'{tok}'"
 
 
@@ -320,14 +318,6 @@ def _expected_block(tok: Token, path: str) -> Diagnostic:
     )
 
 
-def _dimension_of_key(key: str) -> Dimension:
-    for schema in SCHEMAS.values():
-        spec = schema.get(key)
-        if spec is not None and spec.dimension is not Dimension.NONE:
-            return spec.dimension
-    return Dimension.NONE
-
-
 def _mark_bogus_units(chunk: list[Token]) -> list[Token]:
     """``speed 250 mps``: a name on the number's line that is no setting and not followed by a
     value is a misspelt unit. Retag it UNIT so the compiler reports "expected a unit after 250"
@@ -341,6 +331,14 @@ def _mark_bogus_units(chunk: list[Token]) -> list[Token]:
             continue
         after = out[m + 2] if m + 2 < len(out) else None
         if after is not None and after.type in _VALUE_START:
+            continue
+        # `250 mps accel`, `250 mps }`: a unit; `horizon 4 separaton on`: a misspelt setting.
+        ends_setting = (
+            after is None
+            or after.type in ("RBRACE", "SEMI")
+            or (after.type == "NAME" and str(after) in ALL_KEYS)
+        )
+        if not ends_setting and did_you_mean(str(word), UNITS) is None:
             continue
         out[m + 1] = Token.new_borrow_pos("UNIT", str(word), word)
     return out

@@ -37,14 +37,23 @@ class Key:
 
     def expects(self) -> str:
         if self.kind is ValueKind.QUANTITY:
-            return f"a {self.dimension}"
+            return article(str(self.dimension))
         if self.kind is ValueKind.VECTOR:
             return f"a vector of {self.dimension}s"
         if self.kind is ValueKind.RANGE:
-            return f"a {self.dimension} or a {self.dimension} range"
+            return f"{article(str(self.dimension))} or {article(str(self.dimension))} range"
         if self.kind is ValueKind.CHOICE:
             return " or ".join(f"'{c}'" for c in self.choices)
         return str(self.kind.value)
+
+
+def article(noun: str) -> str:
+    """ "a speed", "an acceleration"."""
+    return f"{'an' if noun[:1] in 'aeiou' else 'a'} {noun}"
+
+
+def required_keys(schema: str) -> tuple[str, ...]:
+    return tuple(k for k, spec in SCHEMAS[schema].items() if spec.required)
 
 
 def _keys(*keys: Key) -> dict[str, Key]:
@@ -112,7 +121,6 @@ SCHEMAS: dict[str, dict[str, Key]] = {
 }
 
 BLOCK_KINDS = ("scenario", "aircraft", "forbidden", "layer", "controller")
-NESTED_KINDS = ("weights", "sqp", "setpoints")
 
 ALL_KEYS: frozenset[str] = frozenset(k for schema in SCHEMAS.values() for k in schema)
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import errno
 from pathlib import Path
 
 from atcctl.diagnostics import Diagnostic, Severity, Span
@@ -20,14 +21,24 @@ def _position(data: bytes, offset: int) -> tuple[int, int]:
 def read_source(path: Path | str) -> tuple[str | None, list[Diagnostic]]:
     """The file's text, or None and the diagnostic that says why it cannot be read as one."""
     name = str(path)
-    data = Path(path).read_bytes()
+    p = Path(path)
+    if not p.is_file():
+        # a directory, a FIFO or a device (/dev/zero) is not a scenario: never read it
+        kind = "a directory" if p.is_dir() else "not a regular file"
+        raise (
+            OSError(errno.EINVAL, f"{kind}, not a scenario file", name)
+            if p.exists()
+            else (FileNotFoundError(errno.ENOENT, "No such file or directory", name))
+        )
+    with p.open("rb") as f:
+        data = f.read(MAX_SOURCE_BYTES + 1)
     if len(data) > MAX_SOURCE_BYTES:
         return None, [
             Diagnostic(
                 "E011",
                 Severity.ERROR,
-                f"the file is {len(data) / (1 << 20):.1f} MiB; scenario files are at most "
-                f"{MAX_SOURCE_BYTES >> 20} MiB",
+                f"the file is larger than {MAX_SOURCE_BYTES >> 20} MiB, the most a scenario "
+                "file may be",
                 None,
                 "check the path: this is too large to be a scenario file",
             )
@@ -58,4 +69,6 @@ def read_source(path: Path | str) -> tuple[str | None, list[Diagnostic]]:
                 "is this a binary file? scenario files are UTF-8 text",
             )
         ]
-    return text.removeprefix("\ufeff"), []
+    # One kind of line break, the parser's: CRLF and lone CR become "\n" (columns unchanged).
+    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+    return text, []

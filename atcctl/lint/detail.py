@@ -72,14 +72,15 @@ def check_setpoints_inside(scenario: Scenario) -> Iterator[Diagnostic]:
             continue
         x, area = worst
         longest = period_for_intrusion(scenario.forbidden, v, sp.radius_m)
+        cut, radius = fmt.km_apart(x, sp.radius_m)
         yield diagnostic(
             SETPOINTS_INSIDE,
             f"controller {blc.name}: global layer {g.name} ({fmt.period(g.period_ms)} at up to "
-            f"{fmt.speed(v)}) can cut {fmt.km(x)} into forbidden area {area.name} (radius "
+            f"{fmt.speed(v)}) can cut {cut} into forbidden area {area.name} (radius "
             f"{fmt.km(area.radius_m)}, eq. 28), more than the setpoint radius "
-            f"{fmt.km(sp.radius_m)}: a setpoint circle can fall wholly inside it",
+            f"{radius}: a setpoint circle can fall wholly inside it",
             first_span(sp.spans.get("radius"), sp.span, blc.span),
-            f"raise the setpoint radius to at least {fmt.km(x)}, or shorten the period of "
+            f"raise the setpoint radius to at least {fmt.km_ceil(x)}, or shorten the period of "
             f"layer {g.name} to at most {fmt.seconds_floor(longest)}",
         )
 

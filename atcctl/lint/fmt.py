@@ -41,6 +41,33 @@ def km(metres: float) -> str:
     return f"{number(metres / 1000.0)} km"
 
 
+def km_apart(a: float, b: float) -> tuple[str, str]:
+    """Two distances with enough digits that unequal values never print the same
+    (6.2614 km against 6.26 km: "6.261 km", "6.260 km")."""
+    first, second = km(a), km(b)
+    if first != second or a == b:
+        return first, second
+    for digits in range(4, 10):
+        fa, fb = (f"{x / 1000.0:.{digits}g}" for x in (a, b))
+        if fa != fb:
+            break
+    decimals = max(_decimals(fa), _decimals(fb))
+    return f"{a / 1000.0:.{decimals}f} km", f"{b / 1000.0:.{decimals}f} km"
+
+
+def _decimals(text: str) -> int:
+    return len(text.split(".")[1]) if "." in text else 0
+
+
+def km_ceil(metres: float) -> str:
+    """A computed lower bound (a radius to use), rounded up so that following the hint is
+    enough."""
+    km_value = metres / 1000.0
+    decimals = max(1, 2 - math.floor(math.log10(abs(km_value)))) if km_value else 1
+    scale = 10.0**decimals
+    return f"{math.ceil(km_value * scale - 1e-9) / scale:.{decimals}f} km"
+
+
 def point_km(p: Vec2) -> str:
     return f"({number(p.x / 1000.0)}, {number(p.y / 1000.0)}) km"
 

@@ -223,3 +223,84 @@ def test_four_problems_all_reported_with_positions() -> None:
     }
     messages = " ".join(d.message for d in result.diagnostics)
     assert "did you mean 'heading'" in messages and "did you mean 'detailed'" in messages
+
+
+AC = "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s  destination (100, 0) km }\n"
+
+
+def codes_of(text: str) -> list[tuple[str, str]]:
+    return [(d.code, d.message) for d in compile_source(text, "t.atc").diagnostics]
+
+
+def test_times_below_a_millisecond_are_errors_not_zero() -> None:
+    found = codes_of(
+        AC + "layer g { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s }\n"
+        "layer d { period 1e-10 s speed 200 m/s turn ±0.5 deg/s }\n"
+        "controller c { global g local d setpoints { radius 1 km } }\n"
+    )
+    assert [c for c, _ in found] == ["E112"]
+    assert "whole number of milliseconds from 1 ms" in found[0][1]
+    assert [c for c, _ in codes_of(AC + 'scenario "s" { step 1000.0004 s }')] == ["E112"]
+
+
+def test_infinite_numbers_are_errors() -> None:
+    found = codes_of(
+        "aircraft AC1 { position (1e400, 0) km heading 90 deg speed 200 m/s "
+        "destination (100, 0) km }\n"
+        "layer L { period 30 s horizon 4 speed 200 m/s turn ±1e400 deg/s }\n"
+        "controller c { layer L }\n"
+    )
+    assert [c for c, _ in found] == ["E112", "E112"]
+    assert all("not a finite number" in m for _, m in found)
+
+
+def test_a_long_extends_chain_compiles_without_recursion() -> None:
+    layers = "".join(f"layer l{i} extends l{i - 1} {{ }}\n" for i in range(1500, 0, -1))
+    s = from_text(
+        AC + layers + "layer l0 { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s }\n"
+        "controller c { layer l1500 }\n"
+    )
+    layer = s.layer("l1500")
+    assert layer is not None and layer.horizon == 4
+
+
+def test_a_child_horizon_replaces_the_parents_lookahead() -> None:
+    s = from_text(
+        AC + "layer rough { period 120 s lookahead 30 min speed 200 m/s turn ±0.5 deg/s }\n"
+        "layer fine extends rough { period 30 s horizon 10 }\n"
+        "controller c { layer fine }\n"
+    )
+    fine = s.layer("fine")
+    assert fine is not None and (fine.horizon, fine.lookahead_ms) == (10, None)
+
+
+def test_a_misspelt_setting_after_a_bare_number_is_an_unknown_setting() -> None:
+    found = codes_of(
+        AC + "layer L { period 30 s speed 200 m/s turn ±0.5 deg/s horizon 4 "
+        "separaton on }\ncontroller c { layer L }\n"
+    )
+    assert found == [
+        ("E102", "unknown setting 'separaton' in layer L — did you mean 'separation'?")
+    ]
+
+
+def test_articles_and_the_superscript_unit() -> None:
+    found = codes_of(
+        AC + "layer L { period 30 s horizon 4 speed 200 m/s accel ±0.1 m "
+        "turn ±0.5 deg/s }\ncontroller c { layer L }\n"
+    )
+    assert found == [("E103", "'accel' in layer L expects an acceleration, found 'm' (a length)")]
+    ok = from_text(
+        AC + "layer L { period 30 s horizon 4 speed 200 m/s accel ±0.1 m/s² "
+        "turn ±0.5 deg/s }\ncontroller c { layer L }\n"
+    )
+    layer = ok.layer("L")
+    assert layer is not None and layer.accel.high == 0.1
+
+
+def test_a_misspelt_bilevel_key_is_reported_once() -> None:
+    found = codes_of(
+        AC + "layer g { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s }\n"
+        "controller c { globl g  local g  setpoints { radius 1 km } }\n"
+    )
+    assert [c for c, _ in found] == ["E102"]

@@ -109,3 +109,14 @@ def test_just_below_the_large_intrusion(build: Builder) -> None:
         [build.aircraft()], [build.area("F", (0, 500), 50)], [build.single("sl", layer)]
     )
     assert not list(check_coarse_layer(scenario))
+
+
+def test_values_that_differ_never_print_the_same(build: Builder) -> None:
+    # eq. 28 at 300 s and 200 m/s into 75 km is 6.2614 km: just above a 6.26 km radius
+    rough = build.layer("rough", 300, 6, speed_mps=200)
+    detailed = build.layer("detailed", 30, 20, speed_mps=200)
+    blc = build.bilevel("blc", rough, detailed, radius_km=6.26, every_s=300)
+    scenario = build.scenario([build.aircraft()], [build.area("F1", (400, 25), 75)], [blc])
+    [found] = check_setpoints_inside(scenario)
+    assert "can cut 6.261 km" in found.message and "setpoint radius 6.260 km" in found.message
+    assert found.hint is not None and "at least 6.27 km" in found.hint
