@@ -88,6 +88,22 @@ class Ocp:
             raise ValueError(
                 f"expected target_step (n,) in 1..{self.horizon}, found {self.target_step}"
             )
+        shapes = {
+            "u_min": (self.u_min.shape, (2,)),
+            "u_max": (self.u_max.shape, (2,)),
+            "centers": (self.centers.shape, (self.radii.shape[0], 2)),
+            "radii": (self.radii.shape, (self.centers.shape[0],)),
+            "sp_step": (self.sp_step.shape, self.sp_aircraft.shape),
+            "sp_center": (self.sp_center.shape, (self.sp_aircraft.shape[0], 2)),
+            "sp_radius": (self.sp_radius.shape, self.sp_aircraft.shape),
+        }
+        for name, (found, expected) in shapes.items():
+            if found != expected:
+                raise ValueError(f"expected {name} of shape {expected}, found {found}")
+        if self.sp_aircraft.size and (self.sp_aircraft.min() < 0 or self.sp_aircraft.max() >= n):
+            raise ValueError(
+                f"setpoint aircraft indices must lie in 0..{n - 1}, found {self.sp_aircraft}"
+            )
         if np.any(self.sp_step < 1) or np.any(self.sp_step > self.horizon):
             raise ValueError(f"setpoint steps must lie in 1..{self.horizon}, found {self.sp_step}")
 
@@ -580,6 +596,20 @@ class QpBuilder:
         if self.free_idx.size:
             du[:, :, self.free_idx] = x[lay.du] * self.su
         return du
+
+    def reference_point(self, inputs: Array) -> Array:
+        """The current plan in the QP's variables: zero steps, and the L1 slacks at the values
+        the plan gives them (|u|, |Δu|) — where the KKT residual is evaluated."""
+        ocp, lay = self.ocp, self.layout
+        x = np.zeros(lay.n_vars)
+        for t, term in enumerate(self.terms):
+            value = inputs[:, :, term.input]
+            if term.change:
+                value = value - np.concatenate(
+                    [ocp.u_prev[:, None, term.input], value[:, :-1]], axis=1
+                )
+            x[lay.slack[t]] = term.unit * np.abs(value)
+        return x
 
     def model_decrease(self, x: Array, inputs: Array, states: Array) -> float:
         """Predicted change of the scaled cost's linear model (gradient and L1 slacks) along the

@@ -86,17 +86,23 @@ def initial_guess(ocp: Ocp) -> Array:
     return ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
 
 
-def _kkt_residual(qp: Qp, res: QpResult) -> float:
-    """KKT residual of the NLP at the current plan (QP step 0) with the QP's multipliers:
-    stationarity, complementarity and primal feasibility of the linearization there."""
-    grad = qp.q + qp.A.T @ res.y + qp.G.T @ res.z + res.z_box
+def _kkt_residual(qp: Qp, res: QpResult, point: Array) -> float:
+    """KKT residual of the NLP at the current plan (``point``: zero steps, the L1 slacks at
+    their values) with the QP's multipliers: stationarity, complementarity and primal
+    feasibility of the linearization there."""
+    x = (
+        point
+        if point.size == qp.q.size
+        else np.concatenate([point, np.zeros(qp.q.size - point.size)])
+    )
+    grad = qp.P @ x + qp.q + qp.A.T @ res.y + qp.G.T @ res.z + res.z_box
     residual = float(np.max(np.abs(grad), initial=0.0))
     if qp.h.size:
+        slack = qp.h - qp.G @ x
         residual = max(
-            residual, float(np.max(np.abs(res.z * qp.h))), float(np.max(-qp.h, initial=0.0))
+            residual, float(np.max(np.abs(res.z * slack))), float(np.max(-slack, initial=0.0))
         )
-    at_upper = res.z_box > 0
-    gap = np.where(at_upper, qp.ub, -qp.lb)
+    gap = np.where(res.z_box > 0, qp.ub - x, x - qp.lb)
     finite = np.isfinite(gap)
     if finite.any():
         residual = max(residual, float(np.max(np.abs(res.z_box[finite] * gap[finite]))))
@@ -155,7 +161,7 @@ def solve(
             break
         backend = res.backend
         lam = -res.y.reshape(shape) / STATE_SCALE
-        kkt = _kkt_residual(qp, res)
+        kkt = _kkt_residual(qp, res, builder.reference_point(inputs))
         du = builder.step_inputs(res.x)
         # The KKT residual alone decides: the step need not vanish where the cost is flat (inputs
         # after the terminal step of a shrinking horizon have no cost at all).
