@@ -303,11 +303,27 @@ def _tangent(
     return n, np.sum(n * d, axis=-1)
 
 
-def _exit_side(points: Array, heading: Array, centers: Array, radii: Array) -> Array:
+def _circle_groups(centers: Array, radii: Array) -> IntArray:
+    """Connected groups of overlapping circles (a wall of circles is one obstacle)."""
+    m = radii.size
+    group = np.arange(m, dtype=np.int64)
+    if m > 1:
+        d = np.linalg.norm(centers[:, None, :] - centers[None, :, :], axis=-1)
+        touch = d < radii[:, None] + radii[None, :]
+        for _ in range(m):  # label propagation: at most m rounds
+            group = np.min(np.where(touch, group[None, :], m), axis=1)
+    return group
+
+
+def _exit_side(
+    points: Array, heading: Array, centers: Array, radii: Array, aircraft: IntArray, areas: IntArray
+) -> Array:
     """For points inside forbidden areas, the side (a unit vector across the track) by which
-    the union of overlapping areas is left soonest, moving across the track: a point in the
-    overlap of two circles must leave both on the same side, or the linearized constraints
-    contradict each other. Ties (and points exactly on a symmetric axis) go right."""
+    to leave. A point in the overlap of two circles must leave both on the same side, and a plan
+    that crosses a group of overlapping circles must pass all of it on one side, or the
+    linearized constraints contradict each other: so per aircraft and group, the side whose
+    lateral exits (across the union of the group's chords) are nearer in total. Ties, and points
+    exactly on a symmetric axis, go right."""
     right = _right_of(heading)  # (r, 2)
     track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
     rel = centers[None, :, :] - points[:, None, :]  # (r, m, 2)
@@ -324,8 +340,20 @@ def _exit_side(points: Array, heading: Array, centers: Array, radii: Array) -> A
         touching = cut & (lo <= high[:, None]) & (hi >= low[:, None])
         low = np.minimum(low, np.min(np.where(touching, lo, 0.0), axis=1))
         high = np.maximum(high, np.max(np.where(touching, hi, 0.0), axis=1))
-    # within a millimetre (rounding of sin/cos of the heading) it is a tie: right
-    go_right = high <= -low + 1e-3
+    inside = np.linalg.norm(points - centers[areas], axis=1) < radii[areas]
+    groups = _circle_groups(centers, radii)
+    alone = np.bincount(groups, minlength=radii.size)[groups[areas]] == 1
+    # A lone circle: each point by its own nearer exit (it leans to where the plan already is).
+    # A group: one side for all the aircraft's points in it.
+    key = np.where(
+        alone,
+        radii.size * len(points) + np.arange(len(points)),
+        aircraft * radii.size + groups[areas],
+    )
+    to_right = np.bincount(key, weights=np.where(inside | alone, high, 0.0))
+    to_left = np.bincount(key, weights=np.where(inside | alone, -low, 0.0))
+    # within rounding (of sin/cos of the heading, summed over points) it is a tie: right
+    go_right = to_right[key] <= to_left[key] + 1e-3 + 1e-9 * (to_right[key] + to_left[key])
     return np.where(go_right[:, None], right, -right)
 
 
@@ -459,7 +487,7 @@ class QpBuilder:
         rows = self.rows
         if rows.c_ac.size:
             st = states[rows.c_ac, rows.c_step]
-            side = _exit_side(st[:, :2], st[:, 3], ocp.centers, ocp.radii)
+            side = _exit_side(st[:, :2], st[:, 3], ocp.centers, ocp.radii, rows.c_ac, rows.c_area)
             nrm, lhs = _tangent(
                 st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area], side
             )

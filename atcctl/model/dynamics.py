@@ -64,14 +64,15 @@ def _phase_moments(theta: FloatArray, n_max: int) -> _ComplexArray:
     small = np.abs(theta) < _SERIES_RADIUS
     orders = np.arange(n_max + 1, dtype=np.float64)
 
-    # E_n(iθ) = Σ_k (iθ)^k / (k! (n + k + 1)); terms shrink monotonically for |θ| < 1.
+    # E_n(iθ) = Σ_k (iθ)^k / (k! (n + k + 1)); terms shrink monotonically for |θ| < 1. The terms
+    # (iθ)^k/k! are one cumulative product, the sums over k one matrix product.
     z_small = 1j * theta[small]
-    term = np.ones_like(z_small)
-    acc = np.zeros((*z_small.shape, n_max + 1), dtype=np.complex128)
-    for k in range(_SERIES_TERMS):
-        acc += term[..., None] / (orders + (k + 1))
-        term = term * z_small / (k + 1)
-    out[small] = acc
+    factors = np.empty((*z_small.shape, _SERIES_TERMS), dtype=np.complex128)
+    factors[..., 0] = 1.0
+    factors[..., 1:] = z_small[..., None] / np.arange(1, _SERIES_TERMS)
+    terms = np.cumprod(factors, axis=-1)
+    weights = 1.0 / (orders[None, :] + np.arange(1, _SERIES_TERMS + 1)[:, None])  # (K, n+1)
+    out[small] = terms @ weights
 
     # Integration by parts: E_0 = (e^z − 1)/z, E_n = (e^z − n E_{n−1})/z. Each order multiplies the
     # previous error by n/|z|, which is at most 3 outside the series radius.

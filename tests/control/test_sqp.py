@@ -266,12 +266,6 @@ def test_overlapping_circles_have_a_feasible_optimum_reached_from_a_right_turn()
     assert result.objective == pytest.approx(47352.46, rel=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: from the default (straight) guess the SQP ends STALLED in elastic mode with "
-    "its plan 2.7 km inside a circle (objective 103 803, a zig-zag of full turns), although a "
-    "feasible optimum (47 352) exists and is found from a right-turn guess",
-)
 def test_overlapping_circles_are_avoided_from_the_default_guess() -> None:
     result = sqp.solve(overlapping_circles())
     assert not result.elastic
