@@ -3,13 +3,13 @@
 Each family of rules lives in its own module and exports ``RULES``; this package runs them all.
 Codes: E201–E203 structure and size limits, E204–W207 geometry, E210–E212 sampling of bi-level
 controllers, W220–W221 level of detail (eq. 28), W230–W231 separation sampling (eqs. 31–34),
-W240 feedback with wider local bounds.
+W240 feedback with wider local bounds, E250 an uninstalled QP backend.
 """
 
 from __future__ import annotations
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
-from atcctl.lint import detail, feedback, geometry, sampling, separation, structure
+from atcctl.lint import detail, feedback, geometry, sampling, separation, solver, structure
 from atcctl.lint.rule import Rule
 from atcctl.model.scenario import Scenario
 
@@ -20,6 +20,7 @@ RULES: tuple[Rule, ...] = (
     *detail.RULES,
     *separation.RULES,
     *feedback.RULES,
+    *solver.RULES,
 )
 
 RULE_INFOS: tuple[CodeInfo, ...] = tuple(rule.info for rule in RULES)
