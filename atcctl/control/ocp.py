@@ -316,14 +316,23 @@ def _circle_groups(centers: Array, radii: Array) -> IntArray:
 
 
 def _exit_side(
-    points: Array, heading: Array, centers: Array, radii: Array, aircraft: IntArray, areas: IntArray
+    points: Array,
+    heading: Array,
+    centers: Array,
+    radii: Array,
+    aircraft: IntArray,
+    areas: IntArray,
+    steps: IntArray,
 ) -> Array:
     """For points inside forbidden areas, the side (a unit vector across the track) by which
-    to leave. A point in the overlap of two circles must leave both on the same side, and a plan
-    that crosses a group of overlapping circles must pass all of it on one side, or the
-    linearized constraints contradict each other: so per aircraft and group, the side whose
-    lateral exits (across the union of the group's chords) are nearer in total. Ties, and points
-    exactly on a symmetric axis, go right."""
+    to leave.
+
+    Each point's own choice is its nearer lateral exit from the union of the chords across its
+    track (a point in the overlap of two circles must leave both on the same side). A plan that
+    crosses a group of overlapping circles must also pass all of it on one side, or the
+    linearized constraints contradict each other from one step to the next: so within a group,
+    the aircraft's earliest point inside decides, and every other point takes the side of its
+    track that points the same way. Ties, and points exactly on a symmetric axis, go right."""
     right = _right_of(heading)  # (r, 2)
     track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
     rel = centers[None, :, :] - points[:, None, :]  # (r, m, 2)
@@ -340,26 +349,64 @@ def _exit_side(
         touching = cut & (lo <= high[:, None]) & (hi >= low[:, None])
         low = np.minimum(low, np.min(np.where(touching, lo, 0.0), axis=1))
         high = np.maximum(high, np.max(np.where(touching, hi, 0.0), axis=1))
+    # within a millimetre (rounding of sin/cos of the heading) it is a tie: right
+    own = np.where((high <= -low + 1e-3)[:, None], right, -right)
+
     inside = np.linalg.norm(points - centers[areas], axis=1) < radii[areas]
     groups = _circle_groups(centers, radii)
-    alone = np.bincount(groups, minlength=radii.size)[groups[areas]] == 1
-    # A lone circle: each point by its own nearer exit (it leans to where the plan already is).
-    # A group: one side for all the aircraft's points in it.
-    key = np.where(
-        alone,
-        radii.size * len(points) + np.arange(len(points)),
-        aircraft * radii.size + groups[areas],
-    )
-    to_right = np.bincount(key, weights=np.where(inside | alone, high, 0.0))
-    to_left = np.bincount(key, weights=np.where(inside | alone, -low, 0.0))
-    # within rounding (of sin/cos of the heading, summed over points) it is a tie: right
-    go_right = to_right[key] <= to_left[key] + 1e-3 + 1e-9 * (to_right[key] + to_left[key])
-    return np.where(go_right[:, None], right, -right)
+    in_group = np.bincount(groups, minlength=radii.size)[groups[areas]] > 1
+    deciding = inside & in_group
+    if not deciding.any():
+        return own
+    key = aircraft * radii.size + groups[areas]
+    order = np.lexsort((np.arange(len(points)), steps, ~deciding, key))  # earliest inside first
+    keys, at = np.unique(key[order], return_index=True)
+    first = np.zeros(int(key.max()) + 1, dtype=np.int64)
+    first[keys] = order[at]
+    leader = first[key]
+    use = in_group & deciding[leader]
+    aligned = np.where((np.sum(right * own[leader], axis=1) >= 0)[:, None], right, -right)
+    return np.where(use[:, None], aligned, own)
 
 
 def _right_of(heading: Array) -> Array:
     """The unit vector to the right of a heading (clockwise from north): ties turn right."""
     return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+
+
+@dataclass(frozen=True)
+class _Pattern:
+    """Where a sparse matrix's (row, col, value) triplets land in its CSC arrays. The SQP's
+    matrices keep their pattern through a solve, so it is computed once: each iteration then
+    only sums its values into place (the issue's measurement: assembly, not the QP, was the
+    cost)."""
+
+    rows: IntArray
+    cols: IntArray
+    slot: IntArray  # for each triplet, its position in the CSC data array
+    indices: IntArray
+    indptr: IntArray
+    shape: tuple[int, int]
+
+    @staticmethod
+    def of(rows: IntArray, cols: IntArray, shape: tuple[int, int]) -> _Pattern:
+        keys = cols * shape[0] + rows
+        unique, slot = np.unique(keys, return_inverse=True)
+        indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+        np.cumsum(np.bincount(unique // shape[0], minlength=shape[1]), out=indptr[1:])
+        return _Pattern(rows, cols, slot.astype(np.int64), unique % shape[0], indptr, shape)
+
+    def matches(self, rows: IntArray, cols: IntArray, shape: tuple[int, int]) -> bool:
+        return (
+            shape == self.shape
+            and rows.shape == self.rows.shape
+            and bool(np.array_equal(rows, self.rows))
+            and bool(np.array_equal(cols, self.cols))
+        )
+
+    def matrix(self, values: Array) -> sp.csc_matrix:
+        data = np.bincount(self.slot, weights=values, minlength=self.indices.size)
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 
 
 @dataclass
@@ -374,13 +421,17 @@ class _Triplets:
         self.cols.append(cols.ravel())
         self.vals.append(vals.ravel().astype(float))
 
-    def matrix(self, shape: tuple[int, int]) -> sp.csc_matrix:
+    def matrix(
+        self, shape: tuple[int, int], cache: dict[str, _Pattern], name: str
+    ) -> sp.csc_matrix:
+        """The matrix, through the pattern cached under ``name`` while the pattern holds."""
         if not self.rows:
             return sp.csc_matrix(shape)
-        return sp.csc_matrix(
-            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
-            shape=shape,
-        )
+        rows, cols = np.concatenate(self.rows), np.concatenate(self.cols)
+        pattern = cache.get(name)
+        if pattern is None or not pattern.matches(rows, cols, shape):
+            pattern = cache[name] = _Pattern.of(rows, cols, shape)
+        return pattern.matrix(np.concatenate(self.vals))
 
 
 class _L1Term(NamedTuple):
@@ -436,6 +487,7 @@ class QpBuilder:
         self.layout = Layout(du, dx, slack, nu + nx + slack.size)
         self.rows = _prune(ocp)
         self.obj = ocp.objective_scale
+        self.patterns: dict[str, _Pattern] = {}
 
     # --- the QP ---
 
@@ -487,7 +539,9 @@ class QpBuilder:
         rows = self.rows
         if rows.c_ac.size:
             st = states[rows.c_ac, rows.c_step]
-            side = _exit_side(st[:, :2], st[:, 3], ocp.centers, ocp.radii, rows.c_ac, rows.c_area)
+            side = _exit_side(
+                st[:, :2], st[:, 3], ocp.centers, ocp.radii, rows.c_ac, rows.c_area, rows.c_step
+            )
             nrm, lhs = _tangent(
                 st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area], side
             )
@@ -579,14 +633,14 @@ class QpBuilder:
             q = np.concatenate([q, np.full(soft_rows.size, elastic)])
             lb = np.concatenate([lb, np.zeros(soft_rows.size)])
             ub = np.concatenate([ub, np.full(soft_rows.size, np.inf)])
-        p_full = p_mat.matrix((n_total, n_total))
-        p_full = (p_full + p_full.T) * 0.5
+        tag = "elastic" if elastic is not None else "exact"
         return Qp(
-            P=sp.csc_matrix(p_full),
+            # symmetric as built: every block is added whole, at (i, j) and at (j, i)
+            P=p_mat.matrix((n_total, n_total), self.patterns, "P" + tag),
             q=q,
-            G=g.matrix((n_rows, n_total)),
+            G=g.matrix((n_rows, n_total), self.patterns, "G" + tag),
             h=h_vec,
-            A=eq.matrix((n_eq, n_total)),
+            A=eq.matrix((n_eq, n_total), self.patterns, "A" + tag),
             b=np.zeros(n_eq),
             lb=lb,
             ub=ub,

@@ -167,6 +167,16 @@ def solve(
         # after the terminal step of a shrinking horizon have no cost at all).
         if kkt <= opts.tolerance:
             status = SqpStatus.SOLVED
+            # The converged QP's own step is tiny and nearly exact: taking it makes the plan
+            # feasible to second order (1e-3 km of tolerance would otherwise be 1 m of slack).
+            du = builder.step_inputs(res.x)
+            trial = ocp.clip(inputs + du)
+            trial_states = ocp.rollout(trial)
+            before = merit(inputs, states)
+            if ocp.violation(trial_states) <= ocp.violation(states) and merit(
+                trial, trial_states
+            ) <= before + 1e-9 * (1.0 + abs(before)):
+                inputs, states = trial, trial_states
             break
         if stagnated:
             # The merit function stopped decreasing: a stopping test that cannot pass (a first

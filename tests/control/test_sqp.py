@@ -267,9 +267,12 @@ def test_overlapping_circles_have_a_feasible_optimum_reached_from_a_right_turn()
 
 
 def test_overlapping_circles_are_avoided_from_the_default_guess() -> None:
+    # The straight plan's linearization is infeasible (elastic mode may be needed on the way),
+    # but the plan returned passes the pair of circles on one side: the west, the better one.
     result = sqp.solve(overlapping_circles())
-    assert not result.elastic
+    assert result.status is SqpStatus.SOLVED
     assert result.violation <= 1e-3
+    assert result.objective == pytest.approx(47352.46, rel=1e-6)
 
 
 # --- exact L1 terms ---
