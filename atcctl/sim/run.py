@@ -6,9 +6,13 @@ always closed with the metrics of what ran.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -56,6 +60,27 @@ class RunResult:
     metrics: dict[str, Any]
     interrupted: bool
     log: Path | None
+
+
+@contextmanager
+def _sigint_stops() -> Iterator[Callable[[], bool]]:
+    """While running, Ctrl-C asks the run to stop after the current instant (it must not land
+    in the middle of a log write); a second Ctrl-C interrupts at once, as usual."""
+    requested = [False]
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: requested[0]
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if requested[0]:
+            raise KeyboardInterrupt
+        requested[0] = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: requested[0]
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def layer_table(spec: Controller) -> list[dict[str, Any]]:
@@ -201,11 +226,14 @@ def run(
 
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
     interrupted = False
+    with _sigint_stops() as asked:
+        try:
+            scheduler.run(end_ms, stop=lambda: asked() or not plant.active.any())
+            interrupted = asked()
+        except KeyboardInterrupt:  # raised by a caller's progress callback, say
+            interrupted = True
     try:
-        scheduler.run(end_ms, stop=lambda: not plant.active.any())
-    except KeyboardInterrupt:
-        interrupted = True
-        if log is not None:
+        if interrupted and log is not None:
             log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
     finally:
         path = rec.path()

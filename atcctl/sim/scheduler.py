@@ -75,18 +75,19 @@ class Scheduler:
     def run(self, until_ms: int, stop: Callable[[], bool] | None = None) -> int:
         """Fire events with time ≤ ``until_ms`` in order, until ``stop()`` says so after an
         instant has completed. Returns the time reached."""
-        while self._heap and self._heap[0].time_ms <= until_ms:
+        while self._next_active() and self._heap[0].time_ms <= until_ms:
             entry = heapq.heappop(self._heap)
-            if not entry.event.active:
-                continue
             self.now_ms = entry.time_ms
             entry.event.action(entry.time_ms)
             self.fired += 1
             self._push(entry.event, entry.firing + 1, entry.priority)
-            if (
-                stop is not None
-                and (not self._heap or self._heap[0].time_ms > self.now_ms)
-                and stop()
-            ):
+            instant_done = not self._next_active() or self._heap[0].time_ms > self.now_ms
+            if stop is not None and instant_done and stop():
                 break
         return self.now_ms
+
+    def _next_active(self) -> bool:
+        """Drop cancelled events from the top of the heap; is there one left?"""
+        while self._heap and not self._heap[0].event.active:
+            heapq.heappop(self._heap)
+        return bool(self._heap)

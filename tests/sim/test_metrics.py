@@ -1,0 +1,368 @@
+"""Each metric against a hand-made plant path with a known answer."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from atcctl.model import dynamics
+from atcctl.model.fuel import fuel_burned_kg
+from atcctl.model.scenario import Scenario
+from atcctl.sim.metrics import (
+    SUBSAMPLES,
+    PlantPath,
+    aircraft_metrics,
+    compute_metrics,
+    intrusions,
+    run_metrics,
+    separation_losses,
+)
+from tests.sim.conftest import compile_scenario
+
+Array = NDArray[np.float64]
+DEG = math.pi / 180.0
+EAST, NORTH = 90 * DEG, 0.0
+
+
+def scenario_with(aircraft: str, forbidden: str = "") -> Scenario:
+    return compile_scenario(
+        f"""
+scenario "metrics" {{ step 5 s  separation 5 nm }}
+{aircraft}
+{forbidden}
+layer l {{ period 10 s; horizon 4; speed 200 m/s; turn ±0.5 deg/s }}
+controller sl {{ layer l }}
+"""
+    )
+
+
+def straight(
+    x0: float, y0: float, heading: float, speed: float, times_s: Array
+) -> tuple[Array, Array]:
+    """States (T, 4) and held inputs (T, 2) of straight flight at constant speed."""
+    t = times_s - times_s[0]
+    states = np.stack(
+        [
+            x0 + speed * t * math.sin(heading),
+            y0 + speed * t * math.cos(heading),
+            np.full_like(t, speed),
+            np.full_like(t, heading),
+        ],
+        axis=-1,
+    )
+    return states, np.zeros((t.size, 2))
+
+
+def path_of(
+    times_ms: NDArray[np.int64], names: list[str], *tracks: tuple[Array, Array]
+) -> PlantPath:
+    return PlantPath(
+        times_ms=times_ms,
+        names=names,
+        states=np.stack([s for s, _ in tracks], axis=1),
+        inputs=np.stack([u for _, u in tracks], axis=1),
+    )
+
+
+# --- intrusion on the continuous path -------------------------------------------------------
+
+R = 50_000.0
+DEPTH = 1.0
+# The chord from x = −500 m to x = 500 m (one 5 s plant step at 200 m/s along y = 0) passes
+# DEPTH inside a circle of radius R whose centre is above x = CX; CX is half a subsample off
+# the subsample grid (the worst case for the sampled arc), and both samples are outside.
+SUBSAMPLE_M = 1000.0 / SUBSAMPLES
+CX = -500.0 + 19.5 * SUBSAMPLE_M
+
+
+def grazing_path() -> tuple[PlantPath, Scenario]:
+    scenario = scenario_with(
+        "aircraft AC1 { position (-1500, 0) m  heading 90 deg  speed 200 m/s"
+        "  destination (100, 0) km }",
+        f"forbidden graze {{ center ({CX}, {R - DEPTH}) m  radius {R / 1000} km }}",
+    )
+    times_ms = np.arange(0, 20_001, 5000, dtype=np.int64)
+    path = path_of(times_ms, ["AC1"], straight(-1500.0, 0.0, EAST, 200.0, times_ms / 1000.0))
+    return path, scenario
+
+
+def test_a_chord_between_two_outside_samples_intrudes_by_the_known_depth() -> None:
+    path, scenario = grazing_path()
+    area = scenario.forbidden[0]
+    at_samples = np.hypot(path.states[:, 0, 0] - CX, path.states[:, 0, 1] - (R - DEPTH))
+    assert (at_samples > area.radius_m).all()  # no sample is inside
+
+    (interval,) = intrusions(path, scenario)
+    assert interval.subject == ("AC1", "graze")
+    assert interval.extreme_m == pytest.approx(DEPTH, abs=0.05)
+    # inside while |x − CX| < √(R² − (R − DEPTH)²); x = −1500 m + 200 m/s · t
+    half = math.sqrt(R**2 - (R - DEPTH) ** 2)
+    subsample_s = 5.0 / SUBSAMPLES
+    assert interval.start_s == pytest.approx((CX - half + 1500.0) / 200.0, abs=subsample_s)
+    assert interval.end_s == pytest.approx((CX + half + 1500.0) / 200.0, abs=subsample_s)
+    assert 5.0 < interval.start_s < interval.end_s < 10.0
+
+    metrics = run_metrics(path, scenario, [None], [], [])
+    assert metrics["max_intrusion_m"] == interval.extreme_m
+    assert metrics["intrusions"] == [
+        {
+            "subject": ["AC1", "graze"],
+            "start_s": interval.start_s,
+            "end_s": interval.end_s,
+            "max_m": interval.extreme_m,
+        }
+    ]
+
+
+def test_a_turning_arc_between_two_outside_samples_intrudes_by_the_known_depth() -> None:
+    """A constant turn bulges into a circle that the chord and both samples miss. The arc is a
+    circle of radius ρ = v/β about C; its closest approach to the area's centre F is |CF| − ρ."""
+    v, beta, depth, radius = 200.0, 0.5 * DEG, 300.0, 20_000.0
+    rho = v / beta
+    c = np.array([0.0, -rho])  # from (0, 0) heading east, turning right
+    toward = np.array([math.sin(135 * DEG), -math.cos(135 * DEG)])  # p − C at heading 135°
+    f = c + (rho + radius - depth) * toward
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
+        "  destination (0, -100) km }",
+        f"forbidden bulge {{ center ({f[0]}, {f[1]}) m  radius {radius} m }}",
+    )
+    times_ms = np.array([0, 60_000, 120_000, 180_000], dtype=np.int64)
+    inputs = np.tile([0.0, beta], (len(times_ms) - 1, 1))
+    states = dynamics.rollout(np.array([0.0, 0.0, v, EAST]), inputs, 60.0)
+    held = np.vstack([inputs, [[0.0, beta]]])
+    path = path_of(times_ms, ["AC1"], (states, held))
+    # heading 135° is reached at 90 s, between the samples at 60 s and 120 s
+    assert (np.hypot(states[:, 0] - f[0], states[:, 1] - f[1]) > radius).all()
+
+    (interval,) = intrusions(path, scenario)
+    assert interval.extreme_m == pytest.approx(depth, abs=0.05)
+    assert 60.0 < interval.start_s < 90.0 < interval.end_s < 120.0
+
+
+def test_a_path_outside_every_area_has_no_intrusion() -> None:
+    scenario = scenario_with(
+        "aircraft AC1 { position (-1500, 0) m  heading 90 deg  speed 200 m/s"
+        "  destination (100, 0) km }",
+        f"forbidden clear {{ center ({CX}, {R + 1.0}) m  radius {R / 1000} km }}",
+    )
+    times_ms = np.arange(0, 20_001, 5000, dtype=np.int64)
+    path = path_of(times_ms, ["AC1"], straight(-1500.0, 0.0, EAST, 200.0, times_ms / 1000.0))
+    assert intrusions(path, scenario) == []
+    assert run_metrics(path, scenario, [None], [], [])["max_intrusion_m"] == 0.0
+
+
+# --- separation: closest approach between samples, loss-of-separation intervals ------------
+
+DELTA = 5 * 1852.0
+# A flies east along y = 0, B north along x = 0, both at 200 m/s, sampled every 5 s:
+# r(t) = p_A − p_B = (A0 + 200 t, B0 − 200 t), closest at t* = (B0 − A0)/400 with
+# |r| = |A0 + B0|/√2. A0, B0 put t* half a subsample off the subsample grid (the worst case).
+A0, B0 = -44_505.0, 56_526.0
+T_STAR = (B0 - A0) / 400.0
+D_MIN = abs(A0 + B0) / math.sqrt(2.0)
+W = 200.0 * math.sqrt(2.0)  # relative speed
+
+
+def crossing_path() -> PlantPath:
+    times_ms = np.arange(0, 500_001, 5000, dtype=np.int64)
+    t = times_ms / 1000.0
+    return path_of(
+        times_ms,
+        ["A", "B"],
+        straight(A0, 0.0, EAST, 200.0, t),
+        straight(0.0, -B0, NORTH, 200.0, t),
+    )
+
+
+def test_crossing_aircraft_closest_approach_between_samples() -> None:
+    path = crossing_path()
+    assert 250.0 < T_STAR < 255.0 and D_MIN < DELTA
+    sampled = np.hypot(*(path.states[:, 0, :2] - path.states[:, 1, :2]).T)
+    assert sampled.min() > D_MIN + 20.0  # the samples alone miss the closest approach
+
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest == pytest.approx(D_MIN, abs=0.05)
+    (loss,) = losses
+    assert loss.subject == ("A", "B")
+    assert loss.extreme_m == smallest
+    # |r(t)|² = D_MIN² + W² (t − t*)² = δ² at t* ± √(δ² − D_MIN²)/W
+    half = math.sqrt(DELTA**2 - D_MIN**2) / W
+    subsample_s = 5.0 / SUBSAMPLES
+    assert loss.start_s == pytest.approx(T_STAR - half, abs=subsample_s)
+    assert loss.end_s == pytest.approx(T_STAR + half, abs=subsample_s)
+
+
+def test_a_loss_of_separation_that_no_sample_sees() -> None:
+    """Head-on with a 5 km lateral offset, sampled every 60 s: at the samples the pair is always
+    more than δ apart, yet they pass 5 km apart halfway between two samples."""
+    times_ms = np.arange(0, 900_001, 60_000, dtype=np.int64)
+    t = times_ms / 1000.0
+    path = path_of(
+        times_ms,
+        ["A", "B"],
+        straight(-150_000.0, 0.0, EAST, 200.0, t),
+        straight(102_000.0, 5000.0, -EAST, 200.0, t),
+    )
+    # abreast at t* = 252 km / 400 m/s = 630 s, halfway between the samples at 600 s and 660 s
+    sampled = np.hypot(*(path.states[:, 0, :2] - path.states[:, 1, :2]).T)
+    assert sampled.min() > DELTA
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest == pytest.approx(5000.0, abs=0.05)
+    (loss,) = losses
+    half = math.sqrt(DELTA**2 - 5000.0**2) / 400.0
+    subsample_s = 60.0 / SUBSAMPLES
+    assert loss.start_s == pytest.approx(630.0 - half, abs=subsample_s)
+    assert loss.end_s == pytest.approx(630.0 + half, abs=subsample_s)
+    assert loss.to_dict("min_m") == {
+        "pair": ["A", "B"],
+        "start_s": loss.start_s,
+        "end_s": loss.end_s,
+        "min_m": loss.extreme_m,
+    }
+
+
+def test_separation_counts_only_while_both_are_present() -> None:
+    path = crossing_path()
+    states = path.states.copy()
+    states[path.times_ms > 200_000, 1] = np.nan  # B arrived at 200 s, before the conflict
+    gone = PlantPath(path.times_ms, path.names, states, path.inputs)
+    smallest, losses = separation_losses(gone, DELTA)
+    assert losses == []
+    expected = math.hypot(A0 + 200 * 200.0, B0 - 200 * 200.0)
+    assert smallest == pytest.approx(expected, abs=1e-6)
+
+
+def test_min_separation_is_none_for_one_aircraft() -> None:
+    path, scenario = grazing_path()
+    assert separation_losses(path, DELTA) == (None, [])
+    metrics = run_metrics(path, scenario, [None], [], [])
+    assert metrics["min_separation_m"] is None and metrics["los_events"] == []
+
+
+# --- per aircraft: path length, final distance, arrival, fuel -------------------------------
+
+
+def test_path_length_of_an_accelerating_turning_aircraft() -> None:
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 0 deg  speed 180 m/s"
+        "  destination (0, 300) km }\n"
+        "aircraft AC2 { position (50, 0) km  heading 0 deg  speed 240 m/s"
+        "  destination (50, 300) km }"
+    )
+    h, steps = 10.0, 20
+    times_ms = np.arange(0, steps * 10_000 + 1, 10_000, dtype=np.int64)
+    u1 = np.tile([0.5, 0.2 * DEG], (steps, 1))  # speeding up while turning
+    u2 = np.tile([-0.3, 0.0], (steps, 1))  # slowing down, straight
+    s1 = dynamics.rollout(np.array([0.0, 0.0, 180.0, 0.0]), u1, h)
+    s2 = dynamics.rollout(np.array([50_000.0, 0.0, 240.0, 0.0]), u2, h)
+    path = path_of(
+        times_ms, ["AC1", "AC2"], (s1, np.vstack([u1, u1[-1:]])), (s2, np.vstack([u2, u2[-1:]]))
+    )
+    m1, m2 = aircraft_metrics(path, scenario, [None, None])
+    total = steps * h
+    assert m1["path_length_m"] == pytest.approx(180 * total + 0.5 * 0.5 * total**2, rel=1e-12)
+    assert m2["path_length_m"] == pytest.approx(240 * total - 0.5 * 0.3 * total**2, rel=1e-12)
+    # straight: the length is also the distance flown
+    assert m2["path_length_m"] == pytest.approx(s2[-1, 1] - s2[0, 1], rel=1e-12)
+    assert m2["final_distance_m"] == pytest.approx(300_000.0 - s2[-1, 1], rel=1e-12)
+
+
+def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None:
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
+        "  destination (11.5, 0) km }\n"
+        "aircraft AC2 { position (0, 30) km  heading 90 deg  speed 200 m/s"
+        "  destination (300, 30) km }"
+    )
+    times_ms = np.arange(0, 60_001, 5000, dtype=np.int64)
+    t = times_ms / 1000.0
+    a1, a2 = straight(0.0, 0.0, EAST, 200.0, t), straight(0.0, 30_000.0, EAST, 200.0, t)
+    a1[0][times_ms > 35_000] = np.nan  # arrived at 35 s, then absent
+    a1[1][times_ms > 35_000] = np.nan
+    path = path_of(times_ms, ["AC1", "AC2"], a1, a2)
+    m1, m2 = aircraft_metrics(path, scenario, [35_000, None])
+    assert m1["name"] == "AC1" and m2["name"] == "AC2"
+    assert m1["arrival_time_s"] == 35.0 and m2["arrival_time_s"] is None
+    assert m1["path_length_m"] == pytest.approx(7000.0, rel=1e-12)  # only while present
+    assert m2["path_length_m"] == pytest.approx(12_000.0, rel=1e-12)
+    assert m1["final_distance_m"] == pytest.approx(4500.0, rel=1e-12)
+    assert m2["final_distance_m"] == pytest.approx(288_000.0, rel=1e-12)
+    present = t <= 35.0
+    expected_fuel = fuel_burned_kg(t[present], np.full(present.sum(), 200.0), np.zeros(8))
+    assert m1["fuel_kg"] == pytest.approx(float(expected_fuel), rel=1e-12)
+    assert 0.0 < m1["fuel_kg"] < m2["fuel_kg"]
+
+
+# --- compute -------------------------------------------------------------------------------
+
+
+def solve_row(layer: str, role: str, seconds: float, iterations: int, **flags: bool) -> Any:
+    return {
+        "t_ms": 0,
+        "layer": layer,
+        "role": role,
+        "aircraft": ["AC1"],
+        "total_time_s": seconds,
+        "iterations": iterations,
+        "elastic": flags.get("elastic", False),
+        "failed": flags.get("failed", False),
+    }
+
+
+def test_compute_metrics_from_solve_statistics() -> None:
+    layers = [
+        {"layer": "rough", "role": "global", "period_ms": 60_000, "horizon": 4},
+        {"layer": "fine", "role": "local", "period_ms": 10_000, "horizon": 6},
+        {"layer": "idle", "role": "local", "period_ms": 5_000, "horizon": 2},
+    ]
+    solves = [
+        solve_row("rough", "global", 0.5, 3),
+        solve_row("fine", "local", 0.1, 2),
+        solve_row("rough", "global", 1.5, 5, elastic=True),
+        solve_row("fine", "local", 0.3, 1, failed=True),
+        solve_row("fine", "local", 0.2, 4, elastic=True, failed=True),
+        solve_row("rough", "local", 9.0, 9),  # same layer name, another role: not "rough global"
+    ]
+    doc = compute_metrics(solves, layers)
+    rough, fine, idle = doc["layers"]
+    assert rough == {
+        "layer": "rough",
+        "role": "global",
+        "period_s": 60.0,
+        "horizon": 4,
+        "solves": 2,
+        "sqp_iterations": 8,
+        "total_s": 2.0,
+        "mean_s": 1.0,
+        "max_s": 1.5,
+        "elastic": 1,
+        "failures": 0,
+        "realtime_margin": 1.5 / 60.0,
+    }
+    assert fine["solves"] == 3 and fine["sqp_iterations"] == 7
+    assert fine["total_s"] == pytest.approx(0.6)
+    assert fine["mean_s"] == pytest.approx(0.2)
+    assert fine["max_s"] == 0.3
+    assert (fine["elastic"], fine["failures"]) == (1, 2)
+    assert fine["realtime_margin"] == pytest.approx(0.03)
+    assert idle == {
+        "layer": "idle",
+        "role": "local",
+        "period_s": 5.0,
+        "horizon": 2,
+        "solves": 0,
+        "sqp_iterations": 0,
+        "total_s": 0.0,
+        "mean_s": 0.0,
+        "max_s": 0.0,
+        "elastic": 0,
+        "failures": 0,
+        "realtime_margin": 0.0,
+    }
+    assert doc["total_s"] == pytest.approx(2.6)  # the layers' totals; the stray row is not one
+    assert compute_metrics([], []) == {"total_s": 0.0, "layers": []}

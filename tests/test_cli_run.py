@@ -1,0 +1,261 @@
+"""``atcctl run``, ``compare`` and ``report``: summaries, the JSON shape, exit codes, Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from typer.testing import CliRunner, Result
+
+from atcctl.cli import app
+from atcctl.io.mcap_log import read_log
+from tests.conftest import EXAMPLES
+
+runner = CliRunner()
+PYTHON_MAIN = (sys.executable, "-c", "from atcctl.cli import main; main()")
+HEAD_ON = EXAMPLES / "head_on.atc"
+
+# head_on.atc cut to 3 minutes and to its bi-level controller alone, so that compare derives sl-ac
+SHORT_BLC_ONLY = """
+scenario "Short head-on" { duration 3 min  step 5 s  separation 5 nm }
+aircraft AC1 { position (0, 0) km    heading 90 deg   speed 200 m/s  destination (140, 0) km }
+aircraft AC2 { position (140, 0) km  heading -90 deg  speed 200 m/s  destination (0, 0) km }
+layer rough {
+    period 30 s;  horizon 8
+    speed 200 m/s;  accel 0 m/s2;  turn ±0.5 deg/s
+    weights { destination 1e-4 }
+    separation on
+}
+layer detailed extends rough { period 10 s;  horizon 6;  separation off }
+controller blc { global rough  local detailed  setpoints { count 2  radius 2 km } }
+"""
+
+
+def invoke(*args: str) -> Result:
+    return runner.invoke(app, list(args))
+
+
+@pytest.fixture(scope="module")
+def head_on_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Result, Path]:
+    log = tmp_path_factory.mktemp("run") / "x.mcap"
+    return invoke("run", str(HEAD_ON), "--out", str(log)), log
+
+
+@pytest.fixture(scope="module")
+def head_on_json(tmp_path_factory: pytest.TempPathFactory) -> tuple[Result, Path]:
+    log = tmp_path_factory.mktemp("run-json") / "y.mcap"
+    return invoke("run", str(HEAD_ON), "--out", str(log), "--json"), log
+
+
+@pytest.fixture
+def short_file(tmp_path: Path) -> Path:
+    path = tmp_path / "short.atc"
+    path.write_text(SHORT_BLC_ONLY)
+    return path
+
+
+def test_run_exits_0_and_prints_the_summary(head_on_run: tuple[Result, Path]) -> None:
+    result, log = head_on_run
+    assert result.exit_code == 0, result.output
+    out = result.stdout
+    assert out.startswith("Head-on conflict: controller blc\n")
+    for heading in ("aircraft", "safety", "compute per layer", "total compute"):
+        assert heading in out
+    for text in ("AC1", "AC2", "rough", "detailed", "global", "local", "smallest separation"):
+        assert text in out
+    assert "interrupted" not in out
+    assert f"log: {log}" in out
+    assert read_log(log).complete
+
+
+def test_report_prints_what_run_printed(head_on_run: tuple[Result, Path]) -> None:
+    ran, log = head_on_run
+    assert ran.exit_code == 0
+    reported = invoke("report", str(log))
+    assert reported.exit_code == 0, reported.output
+    assert reported.stdout == ran.stdout
+    assert reported.stderr == ""
+
+
+def check_number(value: Any) -> None:
+    assert isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def test_run_json_has_the_documented_shape(head_on_json: tuple[Result, Path]) -> None:
+    result, log = head_on_json
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["file"] == str(HEAD_ON)
+    assert doc["scenario"] == "Head-on conflict"
+    (r,) = doc["results"]
+    assert r["controller"] == "blc" and r["derived"] is False
+    assert r["log"] == str(log)
+    check_number(r["max_intrusion_m"])
+    assert r["max_intrusion_m"] == 0.0  # head_on.atc has no forbidden areas
+    check_number(r["min_separation_m"])
+    assert r["reduction_vs_sl_ac"] is None
+    assert r["los_events"], "head_on.atc's blc loses separation (thesis scenario 7)"
+    for ev in r["los_events"]:
+        assert set(ev) == {"pair", "start_s", "end_s", "min_m"}
+        assert ev["pair"] == ["AC1", "AC2"]
+        assert 0 < ev["start_s"] < ev["end_s"]
+        assert 0 < ev["min_m"] < 5 * 1852.0
+    assert min(ev["min_m"] for ev in r["los_events"]) == r["min_separation_m"]
+    assert [a["name"] for a in r["aircraft"]] == ["AC1", "AC2"]
+    for a in r["aircraft"]:
+        assert {"name", "path_length_m", "final_distance_m", "arrival_time_s", "fuel_kg"} <= set(a)
+        for key in ("path_length_m", "final_distance_m", "fuel_kg"):
+            check_number(a[key])
+        assert a["arrival_time_s"] is None or isinstance(a["arrival_time_s"], float)
+    compute = r["compute"]
+    check_number(compute["total_s"])
+    assert [(x["layer"], x["role"]) for x in compute["layers"]] == [
+        ("rough", "global"),
+        ("detailed", "local"),
+    ]
+    for layer in compute["layers"]:
+        keys = ("solves", "sqp_iterations", "elastic", "failures")
+        assert all(isinstance(layer[k], int) for k in keys)
+        for key in ("total_s", "mean_s", "max_s"):
+            check_number(layer[key])
+        assert layer["solves"] > 0 and layer["max_s"] <= layer["total_s"]
+    assert compute["total_s"] == pytest.approx(sum(x["total_s"] for x in compute["layers"]))
+    # the run ends at the instant of the last arrival; at an instant the solves run before the
+    # plant step that sees an arrival: global solves every 30 s, each aircraft's every 10 s
+    arrivals_ms = [round(a["arrival_time_s"] * 1000) for a in r["aircraft"]]
+    assert all(t % 5000 == 0 for t in arrivals_ms)
+    expected = [max(arrivals_ms) // 30_000 + 1, sum(t // 10_000 + 1 for t in arrivals_ms)]
+    assert [x["solves"] for x in compute["layers"]] == expected
+
+
+def test_report_json_equals_run_json(head_on_json: tuple[Result, Path]) -> None:
+    ran, log = head_on_json
+    reported = invoke("report", str(log), "--json")
+    assert reported.exit_code == 0, reported.output
+    assert json.loads(reported.stdout) == json.loads(ran.stdout)
+
+
+def test_compare_derives_sl_ac_and_gives_the_reduction(short_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "logs"
+    result = invoke(
+        "compare", str(short_file), "--controllers", "blc,sl-ac", "--out", str(out), "--json"
+    )
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    blc, sl_ac = doc["results"]
+    assert (blc["controller"], blc["derived"]) == ("blc", False)
+    assert (sl_ac["controller"], sl_ac["derived"], sl_ac["derived_from"]) == ("sl-ac", True, "blc")
+    assert sl_ac["reduction_vs_sl_ac"] == 0.0
+    t_ac, t_blc = sl_ac["compute"]["total_s"], blc["compute"]["total_s"]
+    assert blc["reduction_vs_sl_ac"] == pytest.approx((t_ac - t_blc) / t_ac)
+    # eq. 27: the global layer at the local period with the global look-ahead, N = 8 · 30 / 10
+    (layer,) = sl_ac["compute"]["layers"]
+    assert (layer["role"], layer["period_s"], layer["horizon"]) == ("single", 10.0, 24)
+    assert blc["log"] == str(out / "short.blc.mcap")
+    assert sl_ac["log"] == str(out / "short.sl-ac.mcap")
+    assert read_log(Path(sl_ac["log"])).derived_from == "blc"
+
+
+def test_compare_table_marks_derived_controllers(short_file: Path, tmp_path: Path) -> None:
+    result = invoke(
+        "compare", str(short_file), "--controllers", "blc,sl-ac", "--out", str(tmp_path)
+    )
+    assert result.exit_code == 0, result.output
+    assert "sl-ac *" in result.stdout and "blc *" not in result.stdout
+    assert "* derived from the file's bi-level controller" in result.stdout
+    assert "reduction vs SL-AC (eq. 29)" in result.stdout
+    assert "0.0%" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("run", str(HEAD_ON), "--controller", "sl-acc"),
+        ("compare", str(HEAD_ON), "--controllers", "blc,sl-acc"),
+    ],
+    ids=["run", "compare"],
+)
+def test_an_unknown_controller_is_a_usage_error(args: tuple[str, ...], tmp_path: Path) -> None:
+    result = invoke(*args, "--out", str(tmp_path / "x"))
+    assert result.exit_code == 2
+    assert "no controller 'sl-acc'; did you mean 'sl-ac'?" in result.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_file_with_errors_exits_1(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.atc"
+    bad.write_text(SHORT_BLC_ONLY.replace("heading 90 deg", "hedding 90 deg"))
+    for command in (("run", str(bad)), ("compare", str(bad), "--controllers", "blc")):
+        result = invoke(*command, "--out", str(tmp_path / "out"))
+        assert result.exit_code == 1
+        assert "error[E102]: unknown setting 'hedding'" in result.stderr
+        assert "fix the errors first" in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def start_run(scenario: Path, log: Path, cwd: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [*PYTHON_MAIN, "run", str(scenario), "--out", str(log)],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def wait_then_signal(proc: subprocess.Popen[str], log: Path, sig: int) -> tuple[str, str]:
+    """Once the log exists and ~1.5 s more have passed, send ``sig``; the process's output."""
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (log.exists() and log.stat().st_size > 0):
+            assert proc.poll() is None, f"the run ended before it started: {proc.communicate()}"
+            assert time.monotonic() < deadline, "no log after 60 s"
+            time.sleep(0.05)
+        time.sleep(1.5)
+        assert proc.poll() is None, "the run finished before it could be interrupted"
+        proc.send_signal(sig)
+        return proc.communicate(timeout=60.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def test_a_run_stopped_with_sigint_leaves_a_log_that_report_reads(tmp_path: Path) -> None:
+    log = tmp_path / "stopped.mcap"
+    # scenario 1 in full takes several seconds: 3 h of simulated time at a 1 s plant step
+    proc = start_run(EXAMPLES / "scenario1_static.atc", log, tmp_path)
+    out, err = wait_then_signal(proc, log, signal.SIGINT)
+    assert proc.returncode == 130, err
+    assert "interrupted at" in out and "log: " in out
+    logged = read_log(log)
+    assert logged.complete and logged.metrics is not None
+    assert 0 < logged.plant_times_ms[-1] < 3 * 3600 * 1000
+
+    reported = invoke("report", str(log))
+    assert reported.exit_code == 0, reported.output
+    assert "Scenario 1: static obstacle avoidance: controller blc" in reported.stdout
+    assert "interrupted at" in reported.stdout
+    # the run stops between instants, so the log holds exactly what the run summarized
+    assert reported.stdout == out
+
+
+def test_a_killed_run_leaves_a_log_that_report_reads(tmp_path: Path) -> None:
+    log = tmp_path / "killed.mcap"
+    proc = start_run(EXAMPLES / "scenario1_static.atc", log, tmp_path)
+    wait_then_signal(proc, log, signal.SIGKILL)
+    assert proc.returncode == -signal.SIGKILL
+    logged = read_log(log)
+    assert not logged.complete and logged.metrics is None
+    assert logged.plant_times_ms.size > 0
+
+    reported = invoke("report", str(log))
+    assert reported.exit_code == 0, reported.output
+    assert "ends early (the run was killed)" in reported.stderr
+    assert "interrupted at" in reported.stdout
