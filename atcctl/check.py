@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
 from atcctl.lang.codes import LANG_CODES
-from atcctl.lang.compile import compile_source
+from atcctl.lang.compile import Override, compile_source
 from atcctl.lang.source import read_source
 from atcctl.lint import RULE_INFOS, lint_scenario
 from atcctl.model.scenario import Scenario
@@ -29,8 +30,8 @@ class FileReport:
         return len(self.diagnostics) - self.errors
 
 
-def check_source(source: str, path: str) -> FileReport:
-    compiled = compile_source(source, path)
+def check_source(source: str, path: str, overrides: Sequence[Override] = ()) -> FileReport:
+    compiled = compile_source(source, path, overrides)
     diagnostics = list(compiled.diagnostics)
     scenario = compiled.scenario
     if scenario is not None:

@@ -14,6 +14,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from atcctl import __version__
 from atcctl.check import FileReport, all_codes, check_file
+from atcctl.cli_sweep import sweep_command
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.io.mcap_log import LogError, read_log
 from atcctl.lang.compile import compile_source
@@ -345,6 +346,9 @@ def report(
         )
     else:
         stdout.print(run_summary(doc, scenario.title or logged.path))
+
+
+app.command("sweep")(sweep_command)
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ diagnostic with a span; compilation goes on after an error so that all of them a
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TypeVar
@@ -46,7 +46,7 @@ from atcctl.model.scenario import (
     Vec2,
     Weights,
 )
-from atcctl.units import EXAMPLES, UNITS
+from atcctl.units import EXAMPLES, UNITS, Dimension
 
 T = TypeVar("T")
 
@@ -57,19 +57,36 @@ MAX_MILLISECONDS = 10**12  # about 31 years: beyond any scenario, far below floa
 class CompileResult:
     scenario: Scenario | None  # None when there were errors
     diagnostics: list[Diagnostic]
+    # the text of each --set override, for drawing diagnostics that point into it
+    override_sources: dict[str, str] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
         return self.scenario is not None
 
 
-def compile_source(source: str, path: str) -> CompileResult:
+@dataclass(frozen=True)
+class Override:
+    """A setting given outside the file (``atcctl sweep --set rough.period=60``): ``keys`` is
+    the path inside block ``name`` (``("period",)``, ``("setpoints", "radius")``), ``value`` the
+    value as it would be written in the file. A bare number for a quantity is in SI units."""
+
+    name: str
+    keys: tuple[str, ...]
+    value: str
+
+    @property
+    def label(self) -> str:
+        return f"--set {self.name}.{'.'.join(self.keys)}={self.value}"
+
+
+def compile_source(source: str, path: str, overrides: Sequence[Override] = ()) -> CompileResult:
     parsed = parse(source, path)
-    compiler = _Compiler(path, source, parsed)
+    compiler = _Compiler(path, source, parsed, overrides=tuple(overrides))
     scenario = compiler.run()
     diagnostics = _dedupe(parsed.diagnostics + compiler.diagnostics)
     failed = any(d.is_error for d in diagnostics)
-    return CompileResult(None if failed else scenario, diagnostics)
+    return CompileResult(None if failed else scenario, diagnostics, compiler.override_sources)
 
 
 def _dedupe(diagnostics: list[Diagnostic]) -> list[Diagnostic]:
@@ -103,6 +120,8 @@ class _Compiler:
     parsed: ParseResult
     diagnostics: list[Diagnostic] = field(default_factory=list)
     misspelt: set[tuple[str, str]] = field(default_factory=set)  # (owner, the key it meant)
+    overrides: tuple[Override, ...] = ()
+    override_sources: dict[str, str] = field(default_factory=dict)
 
     # --- reporting ---
 
@@ -203,7 +222,7 @@ class _Compiler:
 
     # --- settings of one body ---
 
-    def collect(self, body: ast.Body, schema: str, owner: str) -> _Raw:
+    def collect(self, body: ast.Body, schema: str, owner: str, with_overrides: bool = True) -> _Raw:
         keys = SCHEMAS[schema]
         raw: _Raw = {}
         for s in body.settings:
@@ -248,7 +267,31 @@ class _Compiler:
                     )
                     continue
                 raw[s.key] = s
+        kind, _, name = owner.partition(" ")
+        for override in self.overrides if with_overrides else ():
+            if kind in BLOCK_KINDS and name == override.name:
+                body = self.override_body(override, schema)
+                raw = _merge(raw, self.collect(body, schema, owner, with_overrides=False))
         return raw
+
+    def override_body(self, override: Override, schema: str) -> ast.Body:
+        """The override as the body of a block, parsed like file text (so a bad value gets
+        the same diagnostics, pointing at the --set text)."""
+        spec_schema, value = schema, override.value.strip()
+        for key in override.keys[:-1]:
+            spec = SCHEMAS[spec_schema].get(key)
+            spec_schema = spec.block if spec is not None and spec.block else spec_schema
+        last = SCHEMAS[spec_schema].get(override.keys[-1])
+        if last is not None and last.dimension is not Dimension.NONE and _is_number(value):
+            value = f"{value} {SI_UNIT[last.dimension]}"
+        text = "".join(f"{k} {{ " for k in override.keys[:-1]) + f"{override.keys[-1]} {value}"
+        text += " }" * (len(override.keys) - 1)
+        parsed = parse(f"set {override.name} {{ {text} }}", override.label)
+        self.diagnostics.extend(parsed.diagnostics)
+        if not parsed.blocks:
+            return ast.Body((), Span.point(override.label, 1, 1))
+        self.override_sources[override.label] = f"set {override.name} {{ {text} }}"
+        return parsed.blocks[0].body
 
     def unknown_setting(self, s: ast.Setting, schema: str, owner: str) -> str | None:
         keys = SCHEMAS[schema]
@@ -874,6 +917,24 @@ class _Compiler:
             span=setting.key_span,
             spans=_spans_of(raw),
         )
+
+
+SI_UNIT = {
+    Dimension.LENGTH: "m",
+    Dimension.TIME: "s",
+    Dimension.ANGLE: "rad",
+    Dimension.SPEED: "m/s",
+    Dimension.ACCELERATION: "m/s2",
+    Dimension.TURN_RATE: "rad/s",
+}
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _merge(base: _Raw, own: _Raw) -> _Raw:

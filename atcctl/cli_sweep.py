@@ -1,0 +1,213 @@
+"""``atcctl sweep``: part of the command line (registered by atcctl.cli). It prints and chooses
+exit codes like the rest of the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from atcctl.check import check_source
+from atcctl.diagnostics import did_you_mean, summary_line
+from atcctl.lang.source import read_source
+from atcctl.model.resolve import DERIVABLE, derive_controller
+from atcctl.report.render import render
+from atcctl.sim.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+def _fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
+    err.print(f"[bold red]error[/bold red]: {message}")
+    return typer.Exit(code)
+
+
+def sweep_command(
+    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to sweep.")],
+    controller: Annotated[str, typer.Option("--controller", "-c", help="The controller to run.")],
+    settings: Annotated[
+        list[str],
+        typer.Option(
+            "--set",
+            help="NAME.KEY=V1,V2,… (repeatable; the grid is every combination). A bare number "
+            "for a quantity is SI: s, m, m/s, m/s2, rad, rad/s; or write the unit: 60s, 5km.",
+        ),
+    ],
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Points run at once.")] = 2,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the logs.")] = Path(
+        "runs"
+    ),
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+    plots: Annotated[
+        Path | None, typer.Option("--plots", help="Write the sweep's plot into this directory.")
+    ] = None,
+) -> None:
+    """Run one controller over a grid of settings, each point in its own process, and tabulate
+    every point's metrics and compute against SL-AC's (eq. 29)."""
+    stdout = Console(highlight=False)
+    if not stdout.is_terminal:
+        stdout = Console(highlight=False, width=160)
+    err = Console(stderr=True, highlight=False, soft_wrap=True)
+    try:
+        source, problems = read_source(file)
+    except OSError as e:
+        raise _fail(err, f"cannot read '{file}': {e.strerror or e}") from None
+    if source is None:
+        raise _fail(err, problems[0].message, EXIT_ERRORS)
+    try:
+        axes = [parse_axis(s) for s in settings]
+    except SweepError as e:
+        raise _fail(err, str(e)) from None
+    base = check_source(source, str(file))
+    if base.scenario is None:
+        for d in base.diagnostics:
+            err.print(render(d, {base.path: base.source}))
+        raise _fail(
+            err, f"{file}: {summary_line(list(base.diagnostics))}; fix it first", EXIT_ERRORS
+        )
+    names = {b.name for b in base.scenario.layers} | {c.name for c in base.scenario.controllers}
+    names |= {a.name for a in base.scenario.aircraft} | {f.name for f in base.scenario.forbidden}
+    for axis in axes:
+        if axis.name not in names:
+            guess = did_you_mean(axis.name, names)
+            raise _fail(
+                err,
+                f"--set {axis.label}: the file has no block named '{axis.name}'"
+                + (f"; did you mean '{guess}'?" if guess else ""),
+            )
+    if derive_controller(base.scenario, controller) is None:
+        known = [c.name for c in base.scenario.controllers]
+        raise _fail(
+            err,
+            f"the file has no controller '{controller}' (defined: "
+            f"{', '.join(known)}; derivable from a lone bi-level one: "
+            f"{', '.join(DERIVABLE)})",
+        )
+    # Every point is checked before any runs: a bad value is reported at once, with its place.
+    bad = False
+    for point in grid(axes):
+        report = check_source(source, str(file), point.overrides)
+        errors = [d for d in report.diagnostics if d.is_error]
+        if errors:
+            bad = True
+            shown = ", ".join(f"{label}={value}" for label, value in point.settings)
+            err.print(f"[bold]point {shown}[/bold]:")
+            sources = {report.path: report.source}
+            sources |= {
+                o.label: f"set {o.name} {{ {'.'.join(o.keys)} {o.value} }}" for o in point.overrides
+            }
+            for d in errors:
+                err.print(render(d, sources))
+    if bad:
+        raise _fail(err, "some points of the grid do not compile; nothing was run", EXIT_ERRORS)
+    out.mkdir(parents=True, exist_ok=True)
+    n_points = len(grid(axes))
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    ) as bar:
+        task = bar.add_task(f"{file.name} · {controller} · {n_points} points", total=n_points)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        result = sweep(source, str(file), controller, axes, jobs, out, progress)
+    failed = [r for r in result.points if r.result is None]
+    if as_json:
+        stdout.print_json(json.dumps(_document(file, base.scenario.title, controller, result)))
+    else:
+        stdout.print(_table(result, f"{base.scenario.title or file.name}: sweep of {controller}"))
+        for r in failed:
+            err.print(f"point {dict(r.point.settings)} failed: " + "; ".join(r.errors))
+    if plots is not None:
+        from atcctl.report.sweep_plot import sweep_plot
+
+        plots.mkdir(parents=True, exist_ok=True)
+        target = plots / f"{file.stem}.sweep.png"
+        sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
+        err.print(f"plot: {target}")
+    raise typer.Exit(EXIT_ERRORS if failed else EXIT_OK)
+
+
+def _document(file: Path, title: str, controller: str, result: SweepResult) -> dict[str, Any]:
+    return {
+        "file": str(file),
+        "scenario": title,
+        "controller": controller,
+        "reference": REFERENCE,
+        "axes": [{"name": a.label, "values": list(a.values)} for a in result.axes],
+        "points": [
+            {"set": dict(r.point.settings), "errors": r.errors, "result": r.result}
+            for r in result.points
+        ],
+        "references": [r.result for r in result.references.values() if r.result is not None],
+    }
+
+
+def _ms(s: float) -> str:
+    return f"{s * 1000:.1f}"
+
+
+def _table(result: SweepResult, title: str) -> Table:
+    table = Table(title=title, title_justify="left")
+    for axis in result.axes:
+        table.add_column(axis.label, justify="right")
+    layers: list[tuple[str, str]] = []
+    for r in result.points:
+        for layer in (r.result or {}).get("compute", {}).get("layers", []):
+            key = (layer["role"], layer["layer"])
+            if key not in layers:
+                layers.append(key)
+    for col in ("intrusion km", "min sep km", "LoS", "arrived", "path km"):
+        table.add_column(col, justify="right")
+    for role, _layer in layers:
+        table.add_column(f"{role} N", justify="right")
+        table.add_column(f"{role} mean/max ms", justify="right")
+    table.add_column("total s", justify="right")
+    table.add_column("vs SL-AC (eq. 29)", justify="right")
+    for r in result.points:
+        values = [v for _, v in r.point.settings]
+        doc = r.result
+        if doc is None:
+            table.add_row(*values, *(["failed"] + [""] * (4 + 2 * len(layers) + 2)))
+            continue
+        by = {(x["role"], x["layer"]): x for x in doc["compute"]["layers"]}
+        cells = [
+            f"{doc['max_intrusion_m'] / 1000:.3f}",
+            "—" if doc["min_separation_m"] is None else f"{doc['min_separation_m'] / 1000:.3f}",
+            str(len(doc["los_events"])),
+            f"{sum(a['arrival_time_s'] is not None for a in doc['aircraft'])}/"
+            f"{len(doc['aircraft'])}",
+            f"{sum(a['path_length_m'] for a in doc['aircraft']) / 1000:.1f}",
+        ]
+        for key in layers:
+            x = by.get(key)
+            cells += [
+                "" if x is None else str(x["horizon"]),
+                "" if x is None else f"{_ms(x['mean_s'])}/{_ms(x['max_s'])}",
+            ]
+        cells.append(f"{doc['compute']['total_s']:.2f}")
+        red = doc["reduction_vs_sl_ac"]
+        cells.append("—" if red is None else f"{red:.1%}")
+        table.add_row(*values, *cells)
+    refs = [r.result for r in result.references.values() if r.result is not None]
+    if refs:
+        table.caption = "SL-AC: " + ", ".join(
+            f"{ref['compute']['total_s']:.2f} s total, max "
+            f"{_ms(max(x['max_s'] for x in ref['compute']['layers']))} ms"
+            for ref in refs
+        )
+    return table
+
+
+__all__ = ["Axis", "sweep_command"]

@@ -1,0 +1,183 @@
+"""A parameter sweep: one controller over a grid of ``--set NAME.KEY=V1,V2,…`` values, each point
+in its own process, with SL-AC's compute as the reference of eq. 29.
+
+The points are independent runs of the same file with some settings replaced (``Override``), so
+the grid can run in parallel; results come back in grid order whatever order they finish in.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from atcctl.check import check_source
+from atcctl.lang.compile import Override
+from atcctl.model.resolve import derive_controller
+from atcctl.report.summary import result_document
+from atcctl.sim.run import run
+
+REFERENCE = "sl-ac"
+
+
+class SweepError(Exception):
+    """A --set that cannot be used; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str  # the block: a layer, controller, aircraft or forbidden area
+    keys: tuple[str, ...]  # the setting's path in it
+    values: tuple[str, ...]
+
+    @property
+    def label(self) -> str:
+        return f"{self.name}.{'.'.join(self.keys)}"
+
+
+def split_values(text: str) -> list[str]:
+    """``60,90,120`` → three values; commas inside parentheses belong to a vector."""
+    values, depth, current = [], 0, ""
+    for char in text:
+        if char == "," and depth == 0:
+            values.append(current.strip())
+            current = ""
+            continue
+        depth += {"(": 1, ")": -1}.get(char, 0)
+        current += char
+    values.append(current.strip())
+    return [v for v in values if v]
+
+
+def parse_axis(text: str) -> Axis:
+    target, sep, values = text.partition("=")
+    parts = target.strip().split(".")
+    if not sep or len(parts) < 2 or not all(parts) or not split_values(values):
+        raise SweepError(
+            f"--set {text!r}: expected NAME.KEY=V1,V2,… (e.g. rough.period=60,120 or "
+            "blc.setpoints.radius=5km,10km)"
+        )
+    return Axis(parts[0], tuple(parts[1:]), tuple(split_values(values)))
+
+
+@dataclass(frozen=True)
+class Point:
+    index: int
+    settings: tuple[tuple[str, str], ...]  # (axis label, value)
+    overrides: tuple[Override, ...]
+
+
+def grid(axes: Sequence[Axis]) -> list[Point]:
+    points = []
+    for index, combo in enumerate(itertools.product(*(a.values for a in axes))):
+        points.append(
+            Point(
+                index,
+                tuple((a.label, v) for a, v in zip(axes, combo, strict=True)),
+                tuple(Override(a.name, a.keys, v) for a, v in zip(axes, combo, strict=True)),
+            )
+        )
+    return points
+
+
+@dataclass(frozen=True)
+class PointResult:
+    point: Point
+    result: dict[str, Any] | None  # the result document, None when the point failed
+    errors: list[str] = field(default_factory=list)  # why it failed
+    reference_key: str | None = None  # which SL-AC run is this point's reference
+
+
+def run_point(
+    source: str, path: str, controller: str, point: Point, log: Path | None
+) -> PointResult:
+    """One grid point, in a worker process: its own scenario, its own run, its own log."""
+    report = check_source(source, path, point.overrides)
+    if report.scenario is None:
+        return PointResult(
+            point, None, [f"{d.code}: {d.message}" for d in report.diagnostics if d.is_error]
+        )
+    spec = derive_controller(report.scenario, controller)
+    if spec is None:
+        return PointResult(point, None, [f"no controller '{controller}' at this point"])
+    outcome = run(report.scenario, spec, log)
+    doc = result_document(outcome.metrics, spec.name, spec.derived_from, str(log) if log else None)
+    reference = derive_controller(report.scenario, REFERENCE)
+    key = repr(reference.layers) if reference is not None else None
+    return PointResult(point, doc, [], key)
+
+
+def run_reference(source: str, path: str, point: Point, log: Path | None) -> PointResult:
+    """SL-AC at a point: the baseline of eq. 29 (shared by every point with the same SL-AC)."""
+    return run_point(source, path, REFERENCE, point, log)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    axes: list[Axis]
+    points: list[PointResult]
+    references: dict[str, PointResult]  # by SL-AC configuration
+
+
+def sweep(
+    source: str,
+    path: str,
+    controller: str,
+    axes: Sequence[Axis],
+    jobs: int,
+    log_dir: Path | None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    points = grid(axes)
+    stem = Path(path).stem
+
+    def log_for(name: str, point: Point) -> Path | None:
+        return log_dir / f"{stem}.sweep.{name}.{point.index:03d}.mcap" if log_dir else None
+
+    results: dict[int, PointResult] = {}
+    references: dict[str, PointResult] = {}
+    done = 0
+    total = len(points)
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = {
+            pool.submit(run_point, source, path, controller, p, log_for(controller, p)): p
+            for p in points
+        }
+        for future in as_completed(futures):
+            r = future.result()
+            results[r.point.index] = r
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        # the reference runs: one SL-AC per distinct SL-AC configuration among the points
+        wanted: dict[str, Point] = {}
+        for r in results.values():
+            if r.reference_key is not None and r.reference_key not in wanted:
+                wanted[r.reference_key] = r.point
+        total += len(wanted)
+        if controller == REFERENCE:
+            for key, point in wanted.items():
+                references[key] = results[point.index]
+                done += 1
+        else:
+            ref_futures = {
+                pool.submit(run_reference, source, path, p, log_for(REFERENCE, p)): key
+                for key, p in wanted.items()
+            }
+            for future in as_completed(ref_futures):
+                references[ref_futures[future]] = future.result()
+                done += 1
+                if progress is not None:
+                    progress(done, total)
+    ordered = [results[p.index] for p in points]
+    for r in ordered:
+        ref = references.get(r.reference_key or "")
+        if r.result is not None and ref is not None and ref.result is not None:
+            t_ac = ref.result["compute"]["total_s"]
+            r.result["reduction_vs_sl_ac"] = (
+                (t_ac - r.result["compute"]["total_s"]) / t_ac if t_ac > 0 else None
+            )
+    return SweepResult(list(axes), ordered, references)

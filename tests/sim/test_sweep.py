@@ -1,0 +1,129 @@
+"""`--set` overrides and the sweep: the grid, the Table VI horizons, eq. 29 against SL-AC."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from atcctl.cli import app
+from atcctl.lang.compile import Override, compile_source
+from atcctl.model.scenario import BiLevel
+from atcctl.sim.sweep import SweepError, grid, parse_axis, split_values, sweep
+from tests.conftest import EXAMPLES
+
+SCENARIO4 = (EXAMPLES / "scenario4_compute.atc").read_text()
+
+SMALL = """
+scenario "small" { duration 20 min  step 10 s }
+aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s  destination (200, 0) km }
+forbidden F { center (100, 8) km  radius 10 km }
+layer rough { period 120 s  lookahead 10 min  speed 200 m/s  turn ±0.5 deg/s
+              weights { destination 1e-4 } }
+layer detailed { period 30 s  speed 200 m/s  turn ±0.5 deg/s  weights { destination 1e-4 } }
+controller blc { global rough  local detailed  setpoints { count 2  radius 3 km } }
+"""
+
+
+def test_split_values_keeps_vectors_whole() -> None:
+    assert split_values("60,90, 120") == ["60", "90", "120"]
+    assert split_values("(1, 2) km,(3,4)km") == ["(1, 2) km", "(3,4)km"]
+
+
+def test_parse_axis_and_grid() -> None:
+    a = parse_axis("rough.period=60,120")
+    b = parse_axis("blc.setpoints.radius=2km,5km,8km")
+    assert (a.name, a.keys, a.values) == ("rough", ("period",), ("60", "120"))
+    assert b.keys == ("setpoints", "radius")
+    points = grid([a, b])
+    assert len(points) == 6
+    assert points[4].settings == (("rough.period", "120"), ("blc.setpoints.radius", "5km"))
+    for bad in ("rough.period", "period=60", "rough.=60", "rough.period="):
+        with pytest.raises(SweepError, match=r"expected NAME\.KEY=V1,V2"):
+            parse_axis(bad)
+
+
+def test_overrides_replace_settings_with_si_for_bare_numbers() -> None:
+    s = compile_source(SCENARIO4, "s4.atc", [Override("rough", ("period",), "60")]).scenario
+    assert s is not None
+    blc = s.controller("blc")
+    assert isinstance(blc, BiLevel)
+    # Table VI from the lookahead and the automatic local horizon
+    assert (blc.global_layer.period_ms, blc.global_layer.horizon) == (60_000, 30)
+    assert blc.local_layer.horizon == 4 and blc.setpoints.every_ms == 60_000
+    nested = compile_source(
+        SCENARIO4,
+        "s4.atc",
+        [
+            Override("blc", ("setpoints", "radius"), "8 km"),
+            Override("rough", ("weights", "destination"), "2e-4"),
+        ],
+    ).scenario
+    assert nested is not None
+    assert nested.layer("rough").weights.destination == 2e-4  # type: ignore[union-attr]
+    blc = nested.controller("blc")
+    assert isinstance(blc, BiLevel) and blc.setpoints.radius_m == 8000.0
+
+
+def test_a_bad_override_is_a_diagnostic_pointing_into_the_set_text() -> None:
+    result = compile_source(SCENARIO4, "s4.atc", [Override("rough", ("period",), "60km")])
+    assert result.scenario is None
+    (d,) = [d for d in result.diagnostics if d.is_error]
+    assert d.code == "E103" and d.span is not None
+    assert d.span.path == "--set rough.period=60km"
+    assert d.span.path in result.override_sources
+
+
+def test_sweep_runs_the_grid_and_the_sl_ac_reference(tmp_path: Path) -> None:
+    result = sweep(SMALL, "small.atc", "blc", [parse_axis("rough.period=60,120")], 2, tmp_path)
+    assert [r.point.settings for r in result.points] == [
+        (("rough.period", "60"),),
+        (("rough.period", "120"),),
+    ]
+    horizons = [
+        {x["role"]: x["horizon"] for x in r.result["compute"]["layers"]}  # type: ignore[index]
+        for r in result.points
+    ]
+    assert horizons == [{"global": 10, "local": 4}, {"global": 5, "local": 8}]
+    # sl-ac is derived: the global layer at 30 s with the 10 min look-ahead, the same at both
+    assert len(result.references) == 1
+    (ref,) = result.references.values()
+    assert ref.result is not None and ref.result["controller"] == "sl-ac"
+    t_ac = ref.result["compute"]["total_s"]
+    for r in result.points:
+        assert r.result is not None
+        expected = (t_ac - r.result["compute"]["total_s"]) / t_ac
+        assert r.result["reduction_vs_sl_ac"] == pytest.approx(expected)
+    assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 3
+
+
+def test_sweep_cli(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    runner = CliRunner()
+    ok = runner.invoke(
+        app,
+        [
+            "sweep",
+            str(f),
+            "-c",
+            "blc",
+            "--set",
+            "rough.period=60,120",
+            "--out",
+            str(tmp_path / "logs"),
+            "--plots",
+            str(tmp_path),
+            "--json",
+        ],
+    )
+    assert ok.exit_code == 0, ok.output
+    assert (tmp_path / "small.sweep.png").stat().st_size > 10_000
+    bad_name = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "ruogh.period=60"])
+    assert bad_name.exit_code == 2 and "did you mean 'rough'" in bad_name.output
+    bad_value = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60km"])
+    assert bad_value.exit_code == 1
+    assert "--set rough.period=60km" in bad_value.output and "nothing was run" in bad_value.output
+    bad_grid = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=100"])
+    assert bad_grid.exit_code == 1 and "E211" in bad_grid.output  # 100 s is not a multiple of 30
