@@ -478,6 +478,14 @@ class _Compiler:
         return None if x is None or y is None else Vec2(x, y)
 
     def range(self, spec: Key, r: ast.RangeValue, owner: str) -> Range | None:
+        if r.plus_minus and r.high.text[:1] in "+-":
+            self.error(
+                "E112",
+                f"'{spec.name}' in {owner}: ± takes an unsigned number, found ±{r.high.text}",
+                r.span,
+                f"write ±{r.high.text.lstrip('+-')}, or LOW .. HIGH",
+            )
+            return None
         # "180 .. 220 m/s": a unit written once at the end applies to both ends.
         low_unit = r.low.unit or r.high.unit
         low_span = r.low.unit_span or r.high.unit_span

@@ -135,6 +135,8 @@ def _lexical_error(text: str, pos: int, line: int, column: int, path: str) -> Di
     shown = repr(char) if char.isprintable() and not char.isspace() else f"U+{ord(char):04X}"
     if char in _LOOKALIKES:
         hint = f"replace it with {_LOOKALIKES[char]!r}"
+    elif char == "/":
+        hint = "'/' only appears inside units: m/s, km/h, deg/s, rad/s, m/s2"
     elif char == "'":
         hint = 'titles are written in double quotes: "…"'
     else:
@@ -243,7 +245,11 @@ def _split_blocks(
                     f"expected '{{' after '{header}', found "
                     + (_describe(found) if found is not None else "the end of the file"),
                     _span(found if found is not None else tokens[j - 1], path),
-                    f"a block is written KIND NAME {{ settings }}, e.g. "
+                    "did you mean 'extends'?"
+                    if found is not None
+                    and found.type == "NAME"
+                    and did_you_mean(str(found), ["extends"])
+                    else f"a block is written KIND NAME {{ settings }}, e.g. "
                     f"{BLOCK_EXAMPLES.get(str(tok), BLOCK_EXAMPLES['aircraft'])}",
                 )
             )

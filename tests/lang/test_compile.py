@@ -304,3 +304,17 @@ def test_a_misspelt_bilevel_key_is_reported_once() -> None:
         "controller c { globl g  local g  setpoints { radius 1 km } }\n"
     )
     assert [c for c, _ in found] == ["E102"]
+
+
+def test_plus_minus_takes_an_unsigned_number() -> None:
+    found = codes_of(
+        AC + "layer L { period 30 s horizon 4 speed 200 m/s turn ±-0.5 deg/s }\n"
+        "controller c { layer L }\n"
+    )
+    assert found == [("E112", "'turn' in layer L: ± takes an unsigned number, found ±-0.5")]
+
+
+def test_extend_gets_a_did_you_mean() -> None:
+    result = compile_source(AC + "layer d extend g { period 1 s }\n", "t.atc")
+    (d,) = [d for d in result.diagnostics if d.code == "E005"]
+    assert d.hint == "did you mean 'extends'?"
