@@ -1,0 +1,81 @@
+"""Scenarios 7 and 8 (thesis): head-on, no forbidden area. BLC without separation on its local layer
+loses separation (scenario 7); with it (`blc-sep`) it keeps it (scenario 8); the exactly symmetric
+start resolves by both aircraft turning right.
+
+Variant: the first 8 min (an exact prefix of the full run); the aircraft meet at about 350 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from atcctl.model.scenario import Scenario
+from atcctl.sim.run import RunResult
+from tests.findings.variants import fly, variant
+
+EXAMPLE = "head_on.atc"
+NAMES = ("blc", "blc-sep")
+
+
+@pytest.fixture(scope="module")
+def scenario() -> Scenario:
+    return variant(EXAMPLE, ("duration    15 min", "duration    8 min"))
+
+
+@pytest.fixture(scope="module")
+def runs(scenario: Scenario) -> dict[str, RunResult]:
+    return {name: fly(scenario, name) for name in NAMES}
+
+
+def test_scenario7_blc_without_local_separation_loses_it(
+    scenario: Scenario, runs: dict[str, RunResult]
+) -> None:
+    metrics = runs["blc"].metrics
+    assert metrics["los_events"]
+    assert metrics["min_separation_m"] < scenario.settings.separation_m  # 9.26 km
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "blc-sep comes 1.6 m short: minimum 9258.4 m (5 nm = 9260 m) for about 1 s just before "
+        "350 s, between the local layer's 10 s samples (SL-AC likewise: 9253.9 m)"
+    ),
+)
+def test_scenario8_blc_with_local_separation_keeps_it(
+    scenario: Scenario, runs: dict[str, RunResult]
+) -> None:
+    metrics = runs["blc-sep"].metrics
+    assert metrics["los_events"] == []
+    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+
+
+def test_scenario8_local_separation_restores_separation_but_for_a_metre_or_two(
+    scenario: Scenario, runs: dict[str, RunResult]
+) -> None:
+    """What does hold: local separation lifts the minimum from under half of 5 nm to within 0.1 %
+    of it, and any shortfall lasts no longer than a plant step."""
+    separation = scenario.settings.separation_m
+    assert runs["blc"].metrics["min_separation_m"] < 0.5 * separation
+    metrics = runs["blc-sep"].metrics
+    assert metrics["min_separation_m"] >= 0.999 * separation
+    for event in metrics["los_events"]:
+        assert event["end_s"] - event["start_s"] <= scenario.settings.step_s
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_symmetric_start_resolves_by_both_turning_right(
+    scenario: Scenario, runs: dict[str, RunResult], name: str
+) -> None:
+    ac1, ac2 = scenario.aircraft
+    assert (ac1.position.y, ac2.position.y) == (0.0, 0.0)
+    assert ac1.destination.x == ac2.position.x and ac2.destination.x == ac1.position.x
+    y = runs[name].path.states[:, :, 1]
+    # AC1 flies east: its right is south (y < 0); AC2 flies west: its right is north
+    assert np.nanmax(y[:, 0]) <= 1.0 and np.nanmin(y[:, 1]) >= -1.0
+    xy = runs[name].path.states[:, :, :2]
+    closest = int(np.nanargmin(np.linalg.norm(xy[:, 0] - xy[:, 1], axis=1)))
+    assert y[closest, 0] < -1000.0 and y[closest, 1] > 1000.0
+    # and the two resolve it as mirror images
+    np.testing.assert_allclose(y[:, 0], -y[:, 1], atol=1.0)

@@ -1,0 +1,116 @@
+"""Scenario 3 (thesis sc. 3): with feedback on and a wider local speed bound the two levels' inputs
+disagree (`blc-wide`, thesis Figs. 21–22); `target next` removes the curvature that the local layer
+adds when it pulls toward the final destination (`blc` against `blc-feedback`, thesis Figs. 17–18).
+Here it reduces the curvature (by about a third) rather than removing it: with `target next` the
+plant still passes up to 3 km from a setpoint (r_s = 7.65 km). Both paths have the same length: the
+speed stays at 200 m/s and both arrive at the same time.
+
+Variant: the first 45 min (an exact prefix of the full run), past the first forbidden area and into
+the second.
+
+Measures: the disagreement is counted at each global solve, between the global plan's first
+acceleration and the acceleration the local layer applies at that instant. The curvature is the
+plant's total heading change ∫|β| dt and its mean distance from the setpoints at their times (the
+local layer "strafes away from the setpoints", thesis sc. 3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from atcctl.io.mcap_log import LoggedRun, read_log
+from atcctl.model.scenario import BiLevel, Scenario, Target
+from atcctl.sim.run import RunResult
+from tests.findings.variants import fly, sample_index, turned_rad, variant
+
+EXAMPLE = "scenario3_feedback.atc"
+NAMES = ("blc", "blc-feedback", "blc-wide")
+ACCEL_THRESHOLD = 0.01  # m/s²: smaller accelerations are holding the speed
+
+
+@pytest.fixture(scope="module")
+def scenario() -> Scenario:
+    return variant(EXAMPLE, ("duration    2.5 h", "duration    45 min"))
+
+
+@pytest.fixture(scope="module")
+def runs(
+    scenario: Scenario, tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, tuple[RunResult, LoggedRun]]:
+    out = {}
+    for name in NAMES:
+        log = tmp_path_factory.mktemp("scenario3") / f"{name}.mcap"
+        out[name] = (fly(scenario, name, log), read_log(log))
+    return out
+
+
+def bilevel(result: RunResult) -> BiLevel:
+    assert isinstance(result.controller, BiLevel)
+    return result.controller
+
+
+def disagreements(result: RunResult, logged: LoggedRun) -> tuple[int, int]:
+    """(global solves whose first acceleration is opposite to the applied one, global solves)."""
+    index = sample_index(result)
+    plans = [doc for doc in logged.plans if doc["role"] == "global"]
+    opposite = 0
+    for doc in plans:
+        planned = doc["inputs"][0][0][0]
+        applied = result.path.inputs[index[doc["t_ms"]], 0, 0]
+        if min(abs(planned), abs(applied)) > ACCEL_THRESHOLD and planned * applied < 0:
+            opposite += 1
+    return opposite, len(plans)
+
+
+def test_the_variants_differ_as_the_example_says(
+    runs: dict[str, tuple[RunResult, LoggedRun]],
+) -> None:
+    blc, feedback, wide = (bilevel(runs[name][0]) for name in NAMES)
+    assert blc.setpoints.feedback and feedback.setpoints.feedback and wide.setpoints.feedback
+    assert blc.setpoints.target == Target.NEXT and wide.setpoints.target == Target.NEXT
+    assert feedback.setpoints.target == Target.FINAL
+    assert wide.local_layer.speed.wider_than(wide.global_layer.speed)
+    assert blc.local_layer.speed == blc.global_layer.speed
+
+
+def test_feedback_with_a_wider_local_bound_makes_the_levels_disagree(
+    runs: dict[str, tuple[RunResult, LoggedRun]],
+) -> None:
+    result, logged = runs["blc-wide"]
+    spec = bilevel(result)
+    # the cause: the local layer flies above the global bound, and feeds that state back
+    top = spec.global_layer.speed.high
+    assert float(np.nanmax(result.path.states[:, 0, 2])) > top + 10.0
+    starts = [doc["states"][0][0][2] for doc in logged.plans if doc["role"] == "global"]
+    assert max(starts) > top + 10.0
+    # the effect: opposite accelerations at a third or more of the global solves ...
+    opposite, solves = disagreements(result, logged)
+    assert solves >= 9
+    assert opposite >= solves / 3
+    # ... where the same BLC with equal bounds never disagrees
+    assert disagreements(*runs["blc"]) == (0, solves)
+
+
+def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:
+    setpoints: dict[int, tuple[float, float]] = {}
+    for doc in logged.setpoints:
+        for k, t_ms in enumerate(doc["times_ms"]):
+            setpoints[t_ms] = tuple(doc["positions"][0][k])
+    index = sample_index(result)
+    distances = [
+        math.hypot(*(result.path.states[index[t], 0, :2] - np.array(setpoints[t])))
+        for t in sorted(setpoints)
+        if t in index
+    ]
+    assert len(distances) >= 8
+    return float(np.mean(distances))
+
+
+def test_target_next_reduces_the_curvature(runs: dict[str, tuple[RunResult, LoggedRun]]) -> None:
+    next_, final = runs["blc"], runs["blc-feedback"]
+    # at least 20 % less turning, and at least 20 % closer to the setpoints
+    assert turned_rad(next_[0], 0) <= 0.8 * turned_rad(final[0], 0)
+    assert mean_setpoint_distance(*next_) <= 0.8 * mean_setpoint_distance(*final)
