@@ -44,6 +44,17 @@ class OutputFormat(StrEnum):
     JSON = "json"
 
 
+class PlotKind(StrEnum):
+    """The kinds of atcctl.report.plot.KINDS (kept here so that matplotlib loads only when a
+    command draws: it would double the start-up time of every command)."""
+
+    TRAJECTORY = "trajectory"
+    CLEARANCE = "clearance"
+    SEPARATION = "separation"
+    CONTROLS = "controls"
+    COMPUTE = "compute"
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"atcctl {__version__}")
@@ -282,6 +293,15 @@ def compare(
         "runs"
     ),
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+    plots: Annotated[
+        Path | None,
+        typer.Option(
+            "--plots",
+            metavar="DIR",
+            help="Also write the trajectory, clearance, separation (with more than one "
+            "aircraft) and compute plots of all the runs, as DIR/FILE.KIND.png.",
+        ),
+    ] = None,
 ) -> None:
     """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
     against SL-AC when SL-AC is among them). One MCAP log per controller."""
@@ -293,24 +313,48 @@ def compare(
         raise typer.Exit(EXIT_USAGE)
     specs = [_controller(scenario, n, err) for n in names]
     results = []
+    logs: list[Path] = []
     interrupted = False
     for spec in specs:
         log = _default_log(out, file, spec.name)
+        logs.append(log)
         result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
         results.append(result_document(result.metrics, spec.name, spec.derived_from, str(log)))
         if result.interrupted:
             interrupted = True
             break
     add_reductions(results)
+    written = [] if plots is None else _compare_plots(logs, file, len(scenario.aircraft), plots)
     if as_json:
-        stdout.print_json(
-            json.dumps({"file": str(file), "scenario": scenario.title, "results": results})
-        )
+        document = {"file": str(file), "scenario": scenario.title, "results": results}
+        if plots is not None:
+            document["plots"] = [str(p) for p in written]
+        stdout.print_json(json.dumps(document))
     else:
         stdout.print(compare_table(results, scenario.title or file.name))
         for r in results:
             stdout.print(f"[dim]{r['controller']}: {r['log']}[/dim]")
+        for p in written:
+            stdout.print(f"plot: {p}")
     raise typer.Exit(130 if interrupted else EXIT_OK)
+
+
+def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Path) -> list[Path]:
+    """The comparison's plots, all its logs overlaid, as DIR/STEM.KIND.png."""
+    from atcctl.report.plot import plot
+
+    kinds = [PlotKind.TRAJECTORY, PlotKind.CLEARANCE]
+    if n_aircraft > 1:
+        kinds.append(PlotKind.SEPARATION)
+    kinds.append(PlotKind.COMPUTE)
+    directory.mkdir(parents=True, exist_ok=True)
+    runs = [read_log(log) for log in logs]
+    written = []
+    for kind in kinds:
+        target = directory / f"{file.stem}.{kind}.png"
+        plot(kind, runs, target)
+        written.append(target)
+    return written
 
 
 @app.command()
@@ -349,6 +393,59 @@ def report(
 
 
 app.command("sweep")(sweep_command)
+
+
+@app.command("plot")
+def plot_command(
+    logs: Annotated[
+        list[Path], typer.Argument(help="MCAP logs written by run or compare, overlaid.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The picture: FILE.png or FILE.svg.")],
+    kind: Annotated[PlotKind, typer.Option("--kind", help="What to draw.")] = PlotKind.TRAJECTORY,
+) -> None:
+    """Draw one or more run logs: trajectories, clearance from forbidden areas, separation,
+    states and inputs, or compute.
+
+    Exit status: 0 when the picture is written, 1 when a log cannot be read as a run log, 2 for
+    usage errors (a missing log, a suffix other than .png or .svg, a kind that does not apply).
+    """
+    from atcctl.report.plot import check_output, plot
+
+    stdout, err = _consoles()
+    try:
+        check_output(out)
+    except ValueError as e:
+        err.print(f"[bold red]error[/bold red]: {e}")
+        raise typer.Exit(EXIT_USAGE) from None
+    runs = []
+    for log in logs:
+        try:
+            logged = read_log(log)
+        except OSError as e:
+            err.print(f"[bold red]error[/bold red]: cannot read '{log}': {e.strerror or e}")
+            raise typer.Exit(EXIT_USAGE) from None
+        except LogError as e:
+            err.print(f"[bold red]error[/bold red]: {e}")
+            raise typer.Exit(EXIT_ERRORS) from None
+        if not logged.complete:
+            err.print(
+                f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what "
+                "it had logged"
+            )
+        runs.append(logged)
+    # the controllers name the logs; where two logs ran the same one, their files tell them apart
+    names = [r.controller for r in runs]
+    labels = [
+        f"{r.controller} ({log.name})" if names.count(r.controller) > 1 else r.controller
+        for r, log in zip(runs, logs, strict=True)
+    ]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        plot(kind, runs, out, labels)
+    except ValueError as e:
+        err.print(f"[bold red]error[/bold red]: cannot draw a {kind} plot: {e}")
+        raise typer.Exit(EXIT_USAGE) from None
+    stdout.print(f"plot: {out}")
 
 
 def main() -> None:

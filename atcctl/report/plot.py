@@ -12,8 +12,11 @@ controller.
     controls     speed, heading and the applied inputs α and β (figs. 13, 24)
     compute      solve time of every solve per layer, with the layer's period (fig. 33)
 
+Where the whole range of a clearance or separation plot would hide what happens at the boundary
+or at the minimum, a second panel below shows it close up.
+
 Figures are built on :class:`matplotlib.figure.Figure` directly: no pyplot, no global state, no
-backend to select.
+backend to select. The same log gives the same PNG and SVG bytes.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from types import MappingProxyType
 from typing import Any, Final
 
 import numpy as np
+from matplotlib import rc_context
 from matplotlib.axes import Axes
 from matplotlib.collections import PatchCollection
 from matplotlib.figure import Figure
@@ -50,7 +54,7 @@ __all__ = [
 
 SUFFIXES: Final = (".png", ".svg")
 DPI: Final = 150
-MAX_SETPOINT_UPDATES: Final = 12  # setpoint updates drawn per log: every k-th one beyond this
+MAX_SETPOINT_UPDATES: Final = 12  # setpoint updates drawn per figure: every k-th one beyond
 GLOBAL_PLAN_INSTANTS: Final = 5  # global plans drawn per log and aircraft
 SECONDS_UP_TO_S: Final = 20 * 60  # time axes in s up to 20 min of simulated time, else in min
 
@@ -68,9 +72,13 @@ _COLOURS: Final = (
     "#17becf",
 )
 _LINESTYLES: Final = ("-", "--", ":", "-.")
+# six pairs of four aircraft: dash patterns that stay apart
+_PAIR_LINESTYLES: Final = ("-", "--", ":", "-.", (0, (6, 2, 1, 2, 1, 2)), (0, (1, 4)))
 _MARKERS: Final = ("o", "^", "s", "D", "v", "P")
 _AREA_COLOUR: Final = "#c0392b"
 _KM: Final = 1000.0
+# inches around a trajectory's axes: the title and labels, and a legend of up to three rows
+_AROUND: Final = (1.3, 2.4)
 _START: Final[Mapping[str, Any]] = MappingProxyType(
     {
         "marker": "o",
@@ -219,9 +227,13 @@ def _legend(fig: Figure, ax: Axes, handles: Sequence[Any] | None = None) -> None
 
 
 def _save(fig: Figure, out: Path, fmt: str) -> Figure:
-    # no date in SVGs: the same log always gives the same file
-    metadata = {"Date": None} if fmt == "svg" else None
-    fig.savefig(out, format=fmt, dpi=DPI, metadata=metadata)
+    if fmt == "svg":
+        # no date and fixed element ids (a random salt otherwise): the same log always gives
+        # the same file. rc_context restores the setting on the way out.
+        with rc_context({"svg.hashsalt": "atcctl"}):
+            fig.savefig(out, format=fmt, dpi=DPI, metadata={"Date": None})
+    else:
+        fig.savefig(out, format=fmt, dpi=DPI)
     return fig
 
 
@@ -229,30 +241,66 @@ def _save(fig: Figure, out: Path, fmt: str) -> Figure:
 # trajectory
 
 
-def _trajectory_size(runs: Sequence[LoggedRun]) -> tuple[float, float]:
-    """A figure size whose axes box has roughly the data's aspect ratio, within bounds."""
-    xs: list[FloatArray] = []
-    ys: list[FloatArray] = []
-    for r in runs:
-        xs.append(r.states[..., 0].ravel())
-        ys.append(r.states[..., 1].ravel())
-        for a in r.model.get("aircraft", []):
-            for p in (a["position"], a["destination"]):
-                xs.append(np.array([p["x"]]))
-                ys.append(np.array([p["y"]]))
-    for _, x, y, radius in _areas(runs):
-        xs.append(np.array([x - radius, x + radius]))
-        ys.append(np.array([y - radius, y + radius]))
-    x_all, y_all = np.concatenate(xs), np.concatenate(ys)
-    finite = np.isfinite(x_all) & np.isfinite(y_all)
-    if not finite.any():
-        return 10.0, 6.0
-    dx = max(float(np.ptp(x_all[finite])), 1.0)
-    dy = max(float(np.ptp(y_all[finite])), 1.0)
-    aspect = dy / dx
-    if aspect <= 1:
-        return 10.0, min(max(8.5 * aspect, 3.0), 7.5) + 2.2
-    return min(max(7.5 / aspect, 4.5), 8.5) + 1.5, 9.7
+@dataclass(frozen=True)
+class _Extent:
+    """What a trajectory frames, km: the paths, the areas, the starts and destinations (not the
+    plans, which near a destination can reach far beyond it)."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    @classmethod
+    def of(cls, runs: Sequence[LoggedRun]) -> _Extent | None:
+        xs: list[FloatArray] = []
+        ys: list[FloatArray] = []
+        for r in runs:
+            xs.append(r.states[..., 0].ravel())
+            ys.append(r.states[..., 1].ravel())
+            for a in r.model.get("aircraft", []):
+                for p in (a["position"], a["destination"]):
+                    xs.append(np.array([p["x"]], dtype=np.float64))
+                    ys.append(np.array([p["y"]], dtype=np.float64))
+        for _, x, y, radius in _areas(runs):
+            xs.append(np.array([x - radius, x + radius]))
+            ys.append(np.array([y - radius, y + radius]))
+        if not xs:
+            return None
+        x_all, y_all = np.concatenate(xs) / _KM, np.concatenate(ys) / _KM
+        finite = np.isfinite(x_all) & np.isfinite(y_all)
+        if not finite.any():
+            return None
+        px, py = x_all[finite], y_all[finite]
+        # 4 % of the larger side around everything, and never a degenerate box
+        pad = max(0.04 * max(float(np.ptp(px)), float(np.ptp(py))), 1.0)
+        return cls(
+            float(px.min()) - pad,
+            float(px.max()) + pad,
+            float(py.min()) - pad,
+            float(py.max()) + pad,
+        )
+
+    def figure_size(self) -> tuple[float, float]:
+        """A figure whose axes box has about the data's aspect ratio, within bounds (inches)."""
+        aspect = (self.y1 - self.y0) / (self.x1 - self.x0)
+        if aspect <= 1:
+            width = 14.0 if aspect < 0.3 else 10.0  # a long flat strip gets more room
+            box = (width - _AROUND[0], min(max((width - _AROUND[0]) * aspect, 2.6), 7.5))
+        else:
+            box = (min(max(7.5 / aspect, 4.5), 8.5), 7.5)
+        return box[0] + _AROUND[0], box[1] + _AROUND[1]
+
+    def framed(self, aspect: float) -> _Extent:
+        """The extent widened about its centre to ``aspect`` (height / width), so that equal
+        scale fills an axes box of that shape."""
+        dx, dy = self.x1 - self.x0, self.y1 - self.y0
+        cx, cy = (self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2
+        if dy / dx < aspect:
+            dy = dx * aspect
+        else:
+            dx = dy / aspect
+        return _Extent(cx - dx / 2, cx + dx / 2, cy - dy / 2, cy + dy / 2)
 
 
 def _ordinal(k: int) -> str:
@@ -265,7 +313,9 @@ def _every(n: int, most: int) -> int:
 
 
 def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
-    fig = Figure(figsize=_trajectory_size(runs), layout="constrained")
+    extent = _Extent.of(runs)
+    size = extent.figure_size() if extent else (10.0, 6.0)
+    fig = Figure(figsize=size, layout="constrained")
     ax = fig.add_subplot()
     styles = _series_styles(runs, labels)
     paths: list[Any] = []  # legend entries: the paths first, then what else is drawn
@@ -273,7 +323,7 @@ def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figu
 
     areas = _areas(runs)
     if areas:
-        ax.add_collection(
+        drawn = ax.add_collection(
             PatchCollection(
                 [Circle((x / _KM, y / _KM), radius / _KM) for _, x, y, radius in areas],
                 facecolor=_AREA_COLOUR,
@@ -283,6 +333,7 @@ def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figu
                 zorder=1,
             )
         )
+        drawn.set_gid("forbidden")
         for name, x, y, _ in areas:
             ax.annotate(
                 name,
@@ -297,6 +348,8 @@ def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figu
 
     setpoint_note: int | None = None
     plan_note = 0
+    # the circles of several logs share one budget: overlaid, they would hide the paths
+    budget = max(3, MAX_SETPOINT_UPDATES // max(1, sum(bool(r.setpoints) for r in runs)))
     for i, r in enumerate(runs):
         width = max(2.6 - 0.7 * i, 0.9)  # later logs thinner: coinciding paths stay visible
         for j, name in enumerate(r.names):
@@ -315,9 +368,9 @@ def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figu
             paths.append(
                 Line2D([], [], color=_COLOURS[i % len(_COLOURS)], linewidth=width, label=labels[i])
             )
-        k = _draw_setpoints(ax, r, i, styles)
+        k = _draw_setpoints(ax, r, i, styles, budget)
         if k is not None:
-            setpoint_note = k
+            setpoint_note = max(k, setpoint_note or 1)
         shown = _draw_global_plans(ax, r, i, styles)
         if shown:
             plan_note = shown
@@ -352,13 +405,20 @@ def _trajectory_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figu
             )
         )
 
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
     ax.set_xlabel("x, east (km)")
     ax.set_ylabel("y, north (km)")
     ax.grid(True, linewidth=0.4, alpha=0.5)
     _title(fig, runs, labels, "trajectories")
     _legend(fig, ax, paths + handles)
+    if extent is not None:
+        # the box the layout gives the axes once the title, labels and legend have their room:
+        # the frame takes its shape, so that equal scale fills it
+        fig.draw_without_rendering()
+        box = ax.get_position(original=True)
+        frame = extent.framed((box.height * size[1]) / (box.width * size[0]))
+        ax.set_xlim(frame.x0, frame.x1)
+        ax.set_ylim(frame.y0, frame.y1)
+    ax.set_aspect("equal", adjustable="box")
     return fig
 
 
@@ -391,12 +451,13 @@ def _draw_ends(ax: Axes, runs: Sequence[LoggedRun]) -> None:
 
 
 def _draw_setpoints(
-    ax: Axes, r: LoggedRun, i: int, styles: Mapping[tuple[int, str], _Style]
+    ax: Axes, r: LoggedRun, i: int, styles: Mapping[tuple[int, str], _Style], most: int
 ) -> int | None:
-    """The setpoint circles of every k-th update; k, or None when the log has none."""
+    """The setpoint circles of every k-th update, at most ``most`` updates; k, or None when
+    the log has none."""
     if not r.setpoints:
         return None
-    k = _every(len(r.setpoints), MAX_SETPOINT_UPDATES)
+    k = _every(len(r.setpoints), most)
     circles: dict[str, list[Circle]] = {}
     for doc in r.setpoints[::k]:
         radius = float(doc["radius_m"]) / _KM
@@ -408,7 +469,7 @@ def _draw_setpoints(
                     circles.setdefault(name, []).append(Circle((x / _KM, y / _KM), radius))
     for name, patches in circles.items():
         style = styles.get((i, name))
-        ax.add_collection(
+        drawn = ax.add_collection(
             PatchCollection(
                 patches,
                 facecolor="none",
@@ -418,6 +479,7 @@ def _draw_setpoints(
                 zorder=3,
             )
         )
+        drawn.set_gid(f"setpoints:{i}:{name}")
     return k
 
 
@@ -438,7 +500,7 @@ def _draw_global_plans(
         )
         style = styles.get((i, name))
         for p in picks:
-            ax.plot(
+            (line,) = ax.plot(
                 plans[p][:, 0] / _KM,
                 plans[p][:, 1] / _KM,
                 linestyle="--",
@@ -449,6 +511,7 @@ def _draw_global_plans(
                 alpha=0.9,
                 zorder=5,
             )
+            line.set_gid(f"plan:{i}:{name}")
         shown = max(shown, len(picks))
     return shown
 
@@ -470,18 +533,31 @@ def _clearance_m(r: LoggedRun, areas: Sequence[tuple[str, float, float, float]])
     centres = np.array([(x, y) for _, x, y, _ in areas], dtype=np.float64)
     radii = np.array([radius for *_, radius in areas], dtype=np.float64)
     offsets = r.states[:, :, None, :2] - centres[None, None, :, :]
+    # overlapping areas: the deepest intrusion into any one of them, as the metrics count it
     result: FloatArray = np.min(np.hypot(offsets[..., 0], offsets[..., 1]) - radii, axis=2)
     return result
 
 
+def _near_boundary(closest_km: float) -> tuple[float, float]:
+    """The y range of the zoom onto the boundary: the deepest intrusion, or the closest pass,
+    with some room on both sides."""
+    if closest_km < 0:
+        return 1.3 * closest_km, max(2.0, -3.0 * closest_km)
+    high = max(2.0, 2.0 * closest_km)
+    return -0.25 * high, high
+
+
 def _clearance_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
-    fig = Figure(figsize=(10, 5.5), layout="constrained")
-    ax = fig.add_subplot()
     areas = _areas(runs)
     time = _time_axis(runs)
-    ax.set_xlabel(time.label)
-    ax.set_ylabel("distance to nearest forbidden area (km)")
+    ylabel = "distance to nearest\nforbidden area (km)"
     if not areas:
+        fig = Figure(figsize=(10, 3.5), layout="constrained")
+        ax = fig.add_subplot()
+        ends = [time.of(r.plant_times_ms[-1]) for r in runs if len(r.plant_times_ms)]
+        ax.set_xlim(0.0, float(max(ends, default=1.0)) or 1.0)
+        ax.set_yticks([])
+        ax.set_xlabel(time.label)
         _title(fig, runs, labels, "clearance — no forbidden areas in this scenario")
         ax.text(
             0.5,
@@ -493,27 +569,48 @@ def _clearance_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figur
             color="grey",
         )
         return fig
+    series: list[tuple[FloatArray, FloatArray, _Style]] = []
     styles = _series_styles(runs, labels)
     for i, r in enumerate(runs):
-        d = _clearance_m(r, [a for a in areas if a in _areas([r])]) / _KM
+        own = _areas([r])
+        if not own:
+            continue
+        d = _clearance_m(r, own) / _KM
         for j, name in enumerate(r.names):
-            style = styles[i, name]
+            series.append((time.of(r.plant_times_ms), d[:, j], styles[i, name]))
+    finite = [float(np.nanmin(d)) for _, d, _ in series if np.isfinite(d).any()]
+    closest = min(finite, default=0.0)
+    low, high = _near_boundary(closest)
+    top = max((float(np.nanmax(d)) for _, d, _ in series if np.isfinite(d).any()), default=high)
+    zoom = top > 3 * high  # the whole range hides what happens at the boundary
+    fig, axes = _panels(10, zoom)
+    for k, ax in enumerate(axes):
+        for t, d, style in series:
+            deepest = f" (min {np.nanmin(d):+.2f} km)" if np.isfinite(d).any() else ""
             ax.plot(
-                time.of(r.plant_times_ms),
-                d[:, j],
+                t,
+                d,
                 color=style.colour,
                 linestyle=style.linestyle,
                 linewidth=1.4,
-                label=style.label,
+                label=style.label + deepest if k == 0 else None,
             )
-    ax.axhline(0.0, color="black", linewidth=1.0, label="area boundary")
-    low = ax.get_ylim()[0]
-    if low < 0:
-        ax.axhspan(low, 0.0, color=_AREA_COLOUR, alpha=0.12, linewidth=0, label="inside an area")
-        ax.set_ylim(bottom=low)
-    ax.grid(True, linewidth=0.4, alpha=0.5)
+        ax.axhline(0.0, color="black", linewidth=1.0, label="area boundary" if k == 0 else None)
+        bottom = low if k == 1 or not zoom else min(ax.get_ylim()[0], low)
+        ax.axhspan(
+            bottom,
+            0.0,
+            color=_AREA_COLOUR,
+            alpha=0.12,
+            linewidth=0,
+            label="inside an area" if k == 0 else None,
+        )
+        ax.set_ylim(bottom, high if k == 1 else None)
+        ax.set_ylabel(ylabel if k == 0 else "near the boundary (km)")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+    axes[-1].set_xlabel(time.label)
     _title(fig, runs, labels, "clearance from forbidden areas (negative: inside)")
-    _legend(fig, ax)
+    _legend(fig, axes[0])
     return fig
 
 
@@ -525,57 +622,113 @@ def clearance(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Fig
     return _save(_clearance_figure(run_list, _labels(run_list, labels)), out, fmt)
 
 
+@dataclass(frozen=True)
+class _Curve:
+    t: FloatArray
+    y: FloatArray
+    colour: str
+    linestyle: Any
+    label: str
+
+
+def _panels(fig_width: float, zoom: bool) -> tuple[Figure, list[Axes]]:
+    """One panel, or with ``zoom`` the whole range above and a close-up below."""
+    fig = Figure(figsize=(fig_width, 7.5 if zoom else 5.5), layout="constrained")
+    if not zoom:
+        return fig, [fig.add_subplot()]
+    return fig, list(fig.subplots(2, 1, sharex=True, height_ratios=(1, 1.3)))
+
+
 def _separation_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
     if max(len(r.names) for r in runs) < 2:
         raise ValueError("separation needs two aircraft")
-    fig = Figure(figsize=(10, 5.5), layout="constrained")
-    ax = fig.add_subplot()
     time = _time_axis(runs)
     pairs_max = max(len(r.names) * (len(r.names) - 1) // 2 for r in runs)
-    minima: list[float] = []
+    curves: list[_Curve] = []
+    closest: list[_Curve] = []
     for i, r in enumerate(runs):
         t = time.of(r.plant_times_ms)
-        closest: tuple[float, float] | None = None
+        nearest: tuple[float, float] | None = None
         for p, (a, b) in enumerate(combinations(range(len(r.names)), 2)):
             d = np.hypot(*(r.states[:, a, :2] - r.states[:, b, :2]).T) / _KM
             pair = f"{r.names[a]}–{r.names[b]}"
             if len(runs) == 1:
-                colour, style, label = _COLOURS[p % len(_COLOURS)], "-", pair
+                curves.append(_Curve(t, d, _COLOURS[p % len(_COLOURS)], "-", pair))
             else:
-                colour = _COLOURS[i % len(_COLOURS)]
-                style = _LINESTYLES[p % len(_LINESTYLES)]
                 label = f"{labels[i]} · {pair}" if pairs_max > 1 else labels[i]
-            ax.plot(t, d, color=colour, linestyle=style, linewidth=1.4, label=label)
+                style = _PAIR_LINESTYLES[p % len(_PAIR_LINESTYLES)]
+                curves.append(_Curve(t, d, _COLOURS[i % len(_COLOURS)], style, label))
             if np.isfinite(d).any():
                 k = int(np.nanargmin(d))
-                if closest is None or d[k] < closest[1]:
-                    closest = (float(t[k]), float(d[k]))
-        if closest is not None:
+                if nearest is None or d[k] < nearest[1]:
+                    nearest = (float(t[k]), float(d[k]))
+        if nearest is not None:
+            colour = _COLOURS[i % len(_COLOURS)] if len(runs) > 1 else "black"
+            prefix = f"{labels[i]}: " if len(runs) > 1 else ""
+            closest.append(
+                _Curve(
+                    np.array([nearest[0]]),
+                    np.array([nearest[1]]),
+                    colour,
+                    "",
+                    f"{prefix}closest {nearest[1]:.2f} km",
+                )
+            )
+    minima = sorted(
+        {
+            float(m)
+            for r in runs
+            if (m := r.model.get("settings", {}).get("separation_m")) is not None
+        }
+    )
+    lowest = min((c.y[0] for c in closest), default=0.0)
+    high = max(3.0 * max(minima, default=0.0) / _KM, 1.5 * lowest, 1.0)
+    top = max((float(np.nanmax(c.y)) for c in curves if np.isfinite(c.y).any()), default=high)
+    fig, axes = _panels(10, top > 3 * high)
+    for k, ax in enumerate(axes):
+        first = k == 0
+        for c in curves:
             ax.plot(
-                *closest,
+                c.t,
+                c.y,
+                color=c.colour,
+                linestyle=c.linestyle,
+                linewidth=1.4,
+                label=c.label if first else None,
+            )
+        for c in closest:
+            ax.plot(
+                c.t,
+                c.y,
                 "v",
-                color=_COLOURS[i % len(_COLOURS)] if len(runs) > 1 else "black",
+                color=c.colour,
                 markersize=8,
                 zorder=5,
-                label=f"{labels[i] + ': ' if len(runs) > 1 else ''}closest {closest[1]:.2f} km",
+                label=c.label if first else None,
             )
-    for r in runs:
-        minimum = r.model.get("settings", {}).get("separation_m")
-        if minimum is not None and float(minimum) not in minima:
-            minima.append(float(minimum))
+        for m in minima:
             ax.axhline(
-                float(minimum) / _KM,
+                m / _KM,
                 color=_AREA_COLOUR,
                 linewidth=1.2,
                 linestyle="--",
-                label=f"separation minimum {float(minimum) / _KM:.2f} km",
+                label=f"separation minimum {m / _KM:.2f} km" if first else None,
             )
-    ax.set_ylim(bottom=0.0)
-    ax.set_xlabel(time.label)
-    ax.set_ylabel("distance between aircraft (km)")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
+        if minima:
+            ax.axhspan(
+                0.0,
+                max(minima) / _KM,
+                color=_AREA_COLOUR,
+                alpha=0.08,
+                linewidth=0,
+                label="loss of separation" if first else None,
+            )
+        ax.set_ylim(0.0, high if k == 1 else None)
+        ax.set_ylabel("distance between\naircraft (km)" if first else "near the minimum (km)")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+    axes[-1].set_xlabel(time.label)
     _title(fig, runs, labels, "pairwise separation")
-    _legend(fig, ax)
+    _legend(fig, axes[0])
     return fig
 
 
@@ -647,13 +800,15 @@ def _compute_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
     ax = fig.add_subplot()
     time = _time_axis(runs)
     several = len(runs) > 1
-    periods: dict[tuple[str, int], str] = {}  # one reference line per layer and period
+    periods: dict[int, tuple[list[str], str]] = {}  # period → its layers, the line's colour
     for i, r in enumerate(runs):
         prefix = f"{labels[i]} · " if several else ""
         for m, x in enumerate(r.layers):
             layer, role, period_ms = str(x["layer"]), str(x["role"]), int(x["period_ms"])
             colour = _COLOURS[(i if several else m) % len(_COLOURS)]
-            periods.setdefault((layer, period_ms), "grey" if several else colour)
+            names, _ = periods.setdefault(period_ms, ([], "grey" if several else colour))
+            if layer not in names:
+                names.append(layer)
             solves = [s for s in r.solves if s["layer"] == layer and s["role"] == role]
             t = time.of([s["t_ms"] for s in solves])
             seconds = np.array([s.get("total_time_s", math.nan) for s in solves], dtype=float)
@@ -679,18 +834,24 @@ def _compute_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
                     markersize=7,
                     label=f"{prefix}{layer}: failed solves",
                 )
-    for (layer, period_ms), colour in periods.items():
-        ax.axhline(
-            period_ms / 1000.0,
-            color=colour,
-            linestyle="--",
-            linewidth=1.0,
-            label=f"period of {layer}: {period_ms / 1000:g} s",
+    for period_ms, (names, colour) in periods.items():
+        ax.axhline(period_ms / 1000.0, color=colour, linestyle="--", linewidth=1.0)
+        # named on the line itself: several layers can share a period
+        ax.annotate(
+            f"period {period_ms / 1000:g} s: {', '.join(names)}",
+            (0.995, period_ms / 1000.0),
+            xycoords=("axes fraction", "data"),
+            xytext=(0, 3),
+            textcoords="offset points",
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color=colour if colour != "grey" else "#555555",
         )
     ax.set_yscale("log")
     ax.set_xlabel(time.label)
     ax.set_ylabel("solve time, wall clock (s)")
-    ax.grid(True, which="both", linewidth=0.4, alpha=0.4)
+    ax.grid(True, linewidth=0.4, alpha=0.5)
     _title(fig, runs, labels, "solve time per solve and layer (dashed: the layer's period)")
     _legend(fig, ax)
     return fig

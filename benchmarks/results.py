@@ -1,0 +1,497 @@
+"""Re-run every thesis case study and write examples/RESULTS.md: our figures beside the thesis's,
+the plots, and per scenario whether the thesis's finding holds here, computed from the runs.
+
+    python benchmarks/results.py            # everything (several minutes on 2 cores)
+    python benchmarks/results.py --only head_on scenario1_static
+
+The page says how long the whole run took, on which machine, and from which commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+from atcctl.check import check_file
+from atcctl.io.mcap_log import LoggedRun, read_log
+from atcctl.model.resolve import derive_controller
+from atcctl.model.scenario import Scenario
+from atcctl.report import plot
+from atcctl.report.summary import add_reductions, result_document
+from atcctl.report.sweep_plot import sweep_plot
+from atcctl.sim.run import run
+from atcctl.sim.sweep import parse_axis, sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+OUT = EXAMPLES / "results"
+PAGE = EXAMPLES / "RESULTS.md"
+DEG = math.pi / 180
+
+
+def eq28(radius_m: float, speed: float, period_s: float) -> float:
+    half = speed * period_s / 2
+    return radius_m if half >= radius_m else radius_m - math.sqrt(radius_m**2 - half**2)
+
+
+@dataclass
+class Case:
+    """One scenario's runs: result documents and logs by controller."""
+
+    name: str
+    scenario: Scenario
+    docs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    logs: dict[str, LoggedRun] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def doc(self, controller: str) -> dict[str, Any]:
+        return self.docs[controller]
+
+    def path_km(self, controller: str) -> float:
+        return float(sum(a["path_length_m"] for a in self.doc(controller)["aircraft"])) / 1000
+
+    def intrusion_km(self, controller: str) -> float:
+        value: float = self.doc(controller)["max_intrusion_m"]
+        return value / 1000
+
+    def los(self, controller: str) -> int:
+        return len(self.doc(controller)["los_events"])
+
+    def min_sep_km(self, controller: str) -> float:
+        value = self.doc(controller)["min_separation_m"]
+        return math.inf if value is None else float(value) / 1000
+
+
+def run_case(name: str, controllers: Sequence[str]) -> Case:
+    path = EXAMPLES / f"{name}.atc"
+    report = check_file(path)
+    assert report.scenario is not None, f"{path} does not compile"
+    case = Case(name, report.scenario)
+    start = time.perf_counter()
+    results = []
+    for c in controllers:
+        spec = derive_controller(report.scenario, c)
+        assert spec is not None, f"{name}: no controller {c}"
+        log = OUT / f"{name}.{c}.mcap"
+        outcome = run(report.scenario, spec, log)
+        doc = result_document(
+            outcome.metrics, spec.name, spec.derived_from, str(log.relative_to(ROOT))
+        )
+        results.append(doc)
+        case.logs[c] = read_log(log)
+        print(f"  {name} {c}: {outcome.metrics['compute']['total_s']:.2f} s compute", flush=True)
+    add_reductions(results)
+    case.docs = {r["controller"]: r for r in results}
+    case.seconds = time.perf_counter() - start
+    return case
+
+
+def plots(case: Case, controllers: Sequence[str], kinds: Sequence[str]) -> list[str]:
+    written = []
+    runs = [case.logs[c] for c in controllers]
+    makers: dict[str, Callable[..., Any]] = {
+        "trajectory": plot.trajectory,
+        "clearance": plot.clearance,
+        "separation": plot.separation,
+        "controls": plot.controls,
+        "compute": plot.compute,
+    }
+    for kind in kinds:
+        target = OUT / f"{case.name}.{kind}.png"
+        makers[kind](runs, target, list(controllers))
+        written.append(target.name)
+    return written
+
+
+# --- measures for the findings -------------------------------------------------------------
+
+
+def turn_reversals(log: LoggedRun, threshold_deg_s: float = 0.02) -> int:
+    """How often an aircraft's applied turn rate changes direction (|β| above a threshold)."""
+    total = 0
+    for j in range(len(log.names)):
+        beta = log.inputs[:, j, 1] / DEG
+        signs = np.sign(beta[np.abs(beta) > threshold_deg_s])
+        total += int(np.count_nonzero(np.diff(signs)))
+    return total
+
+
+def turning_deg(log: LoggedRun) -> float:
+    """∫|β| dt over the run, degrees: how much the path curves."""
+    dt = np.diff(log.plant_times_ms) / 1000.0
+    beta = np.abs(np.nan_to_num(log.inputs[:-1, :, 1])) / DEG
+    return float(np.sum(beta * dt[:, None]))
+
+
+def level_disagreement(log: LoggedRun) -> float:
+    """Share of global periods in which the global plan's first acceleration and the mean
+    acceleration the local layer applied over that period have opposite signs (both > 0.01)."""
+    globals_ = [p for p in log.plans if p["role"] == "global"]
+    times = log.plant_times_ms
+    opposite = counted = 0
+    for a, b in itertools.pairwise(globals_):
+        planned = np.asarray(a["inputs"], dtype=float)[:, 0, 0]
+        inside = (times >= a["t_ms"]) & (times < b["t_ms"])
+        applied = np.nanmean(log.inputs[inside, :, 0], axis=0)
+        for p, q in zip(planned, applied, strict=True):
+            if abs(p) > 0.01 and abs(q) > 0.01:
+                counted += 1
+                opposite += int(np.sign(p) != np.sign(q))
+    return opposite / counted if counted else 0.0
+
+
+def y_at_x(log: LoggedRun, j: int, x_m: float) -> float | None:
+    xs, ys = log.states[:, j, 0], log.states[:, j, 1]
+    ok = ~np.isnan(xs)
+    xs, ys = xs[ok], ys[ok]
+    for k in range(len(xs) - 1):
+        if (xs[k] - x_m) * (xs[k + 1] - x_m) <= 0 and xs[k] != xs[k + 1]:
+            f = (x_m - xs[k]) / (xs[k + 1] - xs[k])
+            return float(ys[k] + f * (ys[k + 1] - ys[k]))
+    return None
+
+
+# --- the page ----------------------------------------------------------------------------------
+
+
+@dataclass
+class Section:
+    title: str
+    lines: list[str]
+
+
+def verdict(holds: bool) -> str:
+    return "**holds**" if holds else "**does not hold**"
+
+
+def reduction_text(case: Case, controller: str = "blc") -> str:
+    r = case.doc(controller)["reduction_vs_sl_ac"]
+    return "—" if r is None else f"{100 * r:.0f} %"
+
+
+def compute_table(case: Case, controllers: Sequence[str]) -> list[str]:
+    rows = [
+        "| controller | largest intrusion | smallest separation | LoS intervals | path | "
+        "arrived | solves | compute total | max solve | reduction vs SL-AC |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in controllers:
+        d = case.doc(c)
+        layers = d["compute"]["layers"]
+        arrived = sum(a["arrival_time_s"] is not None for a in d["aircraft"])
+        sep = case.min_sep_km(c)
+        rows.append(
+            f"| {c}{' *' if d['derived'] else ''} | {case.intrusion_km(c):.3f} km | "
+            f"{'—' if math.isinf(sep) else f'{sep:.2f} km'} | {case.los(c)} | "
+            f"{case.path_km(c):.1f} km | {arrived}/{len(d['aircraft'])} | "
+            f"{sum(x['solves'] for x in layers)} | {d['compute']['total_s']:.2f} s | "
+            f"{1000 * max(x['max_s'] for x in layers):.1f} ms | {reduction_text(case, c)} |"
+        )
+    return rows
+
+
+def images(names: Sequence[str]) -> list[str]:
+    return [f"![{n}](results/{n})" for n in names]
+
+
+def scenario1() -> Section:
+    cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
+    case = run_case("scenario1_static", cs)
+    bound_60, bound_240 = eq28(50e3, 250, 60) / 1000, eq28(50e3, 250, 240) / 1000
+    rc = case.intrusion_km("sl-rc")
+    holds_rc = bound_60 < rc <= bound_240
+    holds_fine = case.intrusion_km("blc") <= bound_60 and case.intrusion_km("sl-ac") <= bound_60
+    holds_path = case.path_km("blc") < case.path_km("sl-dc")
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"Eq. 28 (R = 50 km, 250 m/s): {bound_240:.2f} km at 240 s, {bound_60:.2f} km at 60 s "
+        "(thesis: 10 km and 0.56 km).",
+        "",
+        f"- SL-RC cuts into the areas between its 240 s samples: {rc:.2f} km "
+        f"({verdict(holds_rc)}: more than the 60 s bound, at most the 240 s one).",
+        f"- BLC and SL-AC stay within the 60 s bound: {case.intrusion_km('blc'):.3f} and "
+        f"{case.intrusion_km('sl-ac'):.3f} km ({verdict(holds_fine)}).",
+        f"- BLC's path is shorter than SL-DC's: {case.path_km('blc'):.1f} against "
+        f"{case.path_km('sl-dc'):.1f} km, SL-AC {case.path_km('sl-ac'):.1f} km "
+        f"({verdict(holds_path)}).",
+        f"- Compute: thesis 85 % less for BLC than SL-AC; here {reduction_text(case)}. "
+        + _compute_sentence(case),
+        "",
+        *images(plots(case, cs, ["trajectory", "clearance", "compute"])),
+    ]
+    return Section("Scenario 1 — static obstacle avoidance", lines)
+
+
+def _compute_sentence(case: Case) -> str:
+    r = case.doc("blc")["reduction_vs_sl_ac"]
+    if r is not None and r > 0:
+        return "BLC is cheaper, as in the thesis, but by less."
+    return (
+        "BLC is not cheaper here: our SQP solves SL-AC's horizon in about the time of a "
+        "short one (a solve costs ~2–4 ms, mostly fixed overhead, whatever the horizon), so "
+        "BLC's extra global solves are not paid back. The thesis's saving came from MATLAB "
+        "fmincon, whose cost grows steeply with the horizon."
+    )
+
+
+def scenario2() -> Section:
+    cs = ["blc", "blc-wf", "sl-ac", "sl-rc", "sl-dc"]
+    case = run_case("scenario2_weights", cs)
+    effort, wf = turn_reversals(case.logs["blc"]), turn_reversals(case.logs["blc-wf"])
+    holds = effort <= wf
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"- BL-DC with W_f = 0 and effort weights (blc) follows the global plan without "
+        f"oscillation: its applied turn rate reverses {effort} times, against {wf} for the "
+        f"same BLC pulling toward the destination (blc-wf) ({verdict(holds)}); total turning "
+        f"{turning_deg(case.logs['blc']):.0f}° against {turning_deg(case.logs['blc-wf']):.0f}°.",
+        f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
+        "",
+        *images(plots(case, ["blc", "blc-wf", "sl-ac"], ["trajectory", "controls"])),
+    ]
+    return Section("Scenario 2 — different local and global weights", lines)
+
+
+def scenario3() -> Section:
+    cs = ["blc", "blc-feedback", "blc-open", "blc-wide", "blc-open-wide", "sl-ac"]
+    case = run_case("scenario3_feedback", cs)
+    wide, narrow = (level_disagreement(case.logs["blc-wide"]), level_disagreement(case.logs["blc"]))
+    holds_wide = wide > narrow
+    curve_final, curve_next = turning_deg(case.logs["blc-feedback"]), turning_deg(case.logs["blc"])
+    holds_next = curve_next < curve_final
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"- Feedback with a wider local speed bound makes the levels disagree: in "
+        f"{100 * wide:.0f} % of global periods blc-wide's local layer accelerated against its "
+        f"global plan, {100 * narrow:.0f} % with equal bounds (blc) ({verdict(holds_wide)}).",
+        f"- `target next` removes the curvature: total turning {curve_next:.0f}° (blc, target "
+        f"next) against {curve_final:.0f}° (blc-feedback, target final); paths "
+        f"{case.path_km('blc'):.1f} and {case.path_km('blc-feedback'):.1f} km "
+        f"({verdict(holds_next)}).",
+        f"- Compute: thesis > 93 %; here {reduction_text(case)}. " + _compute_sentence(case),
+        "",
+        *images(plots(case, ["blc", "blc-feedback", "blc-wide"], ["trajectory", "controls"])),
+    ]
+    return Section("Scenario 3 — measurement feedback", lines)
+
+
+def scenario4() -> Section:
+    name = "scenario4_compute"
+    path = EXAMPLES / f"{name}.atc"
+    start = time.perf_counter()
+    result = sweep(
+        path.read_text(),
+        str(path),
+        "blc",
+        [parse_axis("rough.period=60,90,120,150,180,300")],
+        2,
+        OUT,
+    )
+    seconds = time.perf_counter() - start
+    sweep_plot(result, OUT / f"{name}.sweep.png", "Scenario 4: BLC against SL-AC over c_r")
+    rows = [
+        "| c_r | N_r | N_d | BLC total | global mean / max | local mean / max | reduction |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    reductions = []
+    n_r: list[int] = []
+    n_d: list[int] = []
+    for r in result.points:
+        d = r.result
+        assert d is not None, r.errors
+        by = {x["role"]: x for x in d["compute"]["layers"]}
+        g, loc = by["global"], by["local"]
+        red = d["reduction_vs_sl_ac"]
+        reductions.append(red if red is not None else math.nan)
+        n_r.append(int(g["horizon"]))
+        n_d.append(int(loc["horizon"]))
+        rows.append(
+            f"| {r.point.settings[0][1]} s | {g['horizon']} | {loc['horizon']} | "
+            f"{d['compute']['total_s']:.2f} s | {1000 * g['mean_s']:.1f} / {1000 * g['max_s']:.1f}"
+            f" ms | {1000 * loc['mean_s']:.1f} / {1000 * loc['max_s']:.1f} ms | "
+            f"{'—' if red is None else f'{100 * red:.0f} %'} |"
+        )
+    (ref,) = [r.result for r in result.references.values() if r.result is not None]
+    layers = ref["compute"]["layers"]
+    best = int(np.nanargmax(reductions))
+    u_shape = 0 < best < len(reductions) - 1
+    lines = [
+        *rows,
+        "",
+        f"SL-AC (N = 60, c = 30 s): max {1000 * max(x['max_s'] for x in layers):.1f} ms, mean "
+        f"{1000 * layers[0]['mean_s']:.1f} ms, total {ref['compute']['total_s']:.2f} s over "
+        f"{layers[0]['solves']} solves (thesis, MATLAB fmincon: max 42.4 s, mean 2.6 s, total "
+        "306.3 s; the thesis's run was about 1 h of flight, ours flies to arrival).",
+        "",
+        f"- Table VI's horizons (N_r 30/20/15/12/10/6, N_d 4/6/8/10/12/20) from "
+        f"`lookahead 30 min` and the automatic local horizon alone: here N_r "
+        f"{'/'.join(map(str, n_r))}, N_d {'/'.join(map(str, n_d))} "
+        f"({verdict(n_r == [30, 20, 15, 12, 10, 6] and n_d == [4, 6, 8, 10, 12, 20])}).",
+        f"- The U-shaped compute curve of fig. 27: the largest reduction is at c_r = "
+        f"{result.points[best].point.settings[0][1]} s ({verdict(u_shape)}: "
+        + (
+            "an interior minimum of BLC's compute)."
+            if u_shape
+            else "our per-solve cost barely grows with the horizon, so neither the long global "
+            "horizon at small c_r nor the long local one at large c_r costs much more)."
+        ),
+        f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
+        f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
+        f"{42.4 / max(max(x['max_s'] for x in layers), 1e-9):,.0f}× less. The sweep took "
+        f"{seconds:.0f} s.",
+        "",
+        f"![sweep](results/{name}.sweep.png)",
+    ]
+    return Section("Scenario 4 — relative computation time (Table VI)", lines)
+
+
+def scenario5() -> Section:
+    cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
+    case = run_case("scenario5_two_aircraft", cs)
+    no_los = case.los("blc") == 0 and case.los("sl-ac") == 0
+    dc_loses = case.los("sl-dc") > 0
+    ys = [y_at_x(case.logs["blc"], j, 70e3) for j in range(2)]
+    around = [y is not None and abs(y) > 61e3 for y in ys]
+    holds_around = sum(around) == 1
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"- No loss of separation for BLC and SL-AC: {case.los('blc')} and {case.los('sl-ac')} "
+        f"intervals, smallest {case.min_sep_km('blc'):.2f} and {case.min_sep_km('sl-ac'):.2f} km "
+        f"({verdict(no_los)}).",
+        f"- One aircraft goes around the areas, the other through the 2 km gap: y at x = 70 km "
+        f"is {', '.join('—' if y is None else f'{y / 1000:.1f} km' for y in ys)} "
+        f"({verdict(holds_around)}).",
+        f"- SL-DC alone loses separation: {case.los('sl-dc')} intervals, smallest "
+        f"{case.min_sep_km('sl-dc'):.2f} km ({verdict(dc_loses)}).",
+        f"- Compute: thesis > 90 %; here {reduction_text(case)}. " + _compute_sentence(case),
+        "",
+        *images(plots(case, cs, ["trajectory", "separation"])),
+    ]
+    return Section("Scenario 5 — two aircraft, a narrow gap", lines)
+
+
+def scenario6() -> Section:
+    cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
+    case = run_case("scenario6_four_aircraft", cs)
+    bound = eq28(25e3, 200, 30) / 1000
+    holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound for c in ("blc", "sl-ac"))
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"- Four aircraft, no loss of separation and no intrusion beyond eq. 28's {bound:.2f} km "
+        f"(30 s at 200 m/s into 25 km) for BLC and SL-AC: LoS {case.los('blc')} / "
+        f"{case.los('sl-ac')}, intrusion {case.intrusion_km('blc'):.3f} / "
+        f"{case.intrusion_km('sl-ac'):.3f} km ({verdict(holds)}).",
+        f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
+        "",
+        *images(plots(case, ["blc", "sl-ac"], ["trajectory", "separation"])),
+    ]
+    return Section("Scenario 6 — four aircraft", lines)
+
+
+def head_on() -> Section:
+    cs = ["blc", "blc-sep", "sl-ac"]
+    case = run_case("head_on", cs)
+    log = case.logs["blc-sep"]
+    right = bool(np.nanmin(log.states[:, 0, 1]) < -1000 and np.nanmax(log.states[:, 1, 1]) > 1000)
+    loses, keeps = case.los("blc") > 0, case.los("blc-sep") == 0
+    lines = [
+        *compute_table(case, cs),
+        "",
+        f"- Scenario 7: BLC without local separation loses it: smallest separation "
+        f"{case.min_sep_km('blc'):.2f} km (thesis eq. 33: ~3.05 km) ({verdict(loses)}).",
+        f"- Scenario 8: with separation on both levels it is kept: smallest "
+        f"{case.min_sep_km('blc-sep'):.3f} km against the 9.26 km minimum ({verdict(keeps)})"
+        + (
+            "." if keeps else ": constraints at the 10 s samples leave a small dip between samples."
+        ),
+        f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north) "
+        f"({verdict(right)}).",
+        "",
+        *images(plots(case, cs, ["trajectory", "separation"])),
+    ]
+    return Section("Scenarios 7 and 8 — head-on", lines)
+
+
+SECTIONS: dict[str, Callable[[], Section]] = {
+    "scenario1_static": scenario1,
+    "scenario2_weights": scenario2,
+    "scenario3_feedback": scenario3,
+    "scenario4_compute": scenario4,
+    "scenario5_two_aircraft": scenario5,
+    "scenario6_four_aircraft": scenario6,
+    "head_on": head_on,
+}
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        return out.stdout.strip() + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--only", nargs="+", choices=list(SECTIONS), help="these scenarios")
+    args = parser.parse_args(argv)
+    OUT.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    sections = []
+    for key, make in SECTIONS.items():
+        if args.only and key not in args.only:
+            continue
+        print(f"{key} …", flush=True)
+        sections.append(make())
+    total = time.perf_counter() - start
+    head = [
+        "# Results: the thesis's case studies, re-run",
+        "",
+        "Generated by `python benchmarks/results.py` — do not edit by hand. "
+        f"The whole run took {total:.0f} s on {os.cpu_count()} cores "
+        f"({platform.processor() or platform.machine()}, "
+        f"Python {platform.python_version()}), commit {_commit()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        "Compute is wall time of our SQP (Python, piqp through qpsolvers) on this shared "
+        "machine; the thesis's is MATLAB fmincon. Compare ratios (eq. 29), not absolute "
+        "times. Derived controllers are marked *. Intrusion and separation are measured on the "
+        "continuous plant path between samples.",
+        "",
+    ]
+    body = []
+    for s in sections:
+        body += [f"## {s.title}", "", *s.lines, ""]
+    PAGE.write_text("\n".join(head + body), encoding="utf-8")
+    print(f"wrote {PAGE} in {total:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
