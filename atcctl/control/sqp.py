@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
@@ -31,6 +31,7 @@ ARMIJO = 1e-4
 MIN_STEP = 1.0 / 1024
 WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
+FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
 
 
 class SqpStatus(StrEnum):
@@ -52,6 +53,7 @@ class SqpOptions:
     max_iterations: int = 30
     qp: str = DEFAULT_BACKEND
     fallback: str | None = FALLBACK_BACKEND
+    restarts: int = 8  # alternative starting plans tried when a solve ends infeasible
 
 
 @dataclass(frozen=True)
@@ -115,7 +117,68 @@ def solve(
     options: SqpOptions | None = None,
     costates: Array | None = None,
 ) -> SqpResult:
+    """Solve from ``guess`` (default: straight flight). When that ends infeasible — the SQP is
+    a local method, and a plan through a 2 km gap cannot become a plan around an area by small
+    steps — it is tried again from a few deterministic alternatives (each conflicting aircraft
+    turning hard right, then hard left, at first), and the best plan is returned."""
     opts = options or SqpOptions()
+    first = _solve_once(ocp, guess, opts, costates)
+    if first.violation <= FEASIBLE_M or opts.mode is SqpMode.RTI or opts.restarts == 0:
+        return first
+    best = first
+    total = first.total_time
+    build, solve_t, iterations = first.build_time, first.solve_time, first.iterations
+    for alternative in _alternatives(ocp, first)[: opts.restarts]:
+        trial = _solve_once(ocp, alternative, opts, None)
+        total += trial.total_time
+        build += trial.build_time
+        solve_t += trial.solve_time
+        iterations += trial.iterations
+        if (trial.violation, trial.objective) < (best.violation, best.objective):
+            best = trial
+        if best.violation <= FEASIBLE_M:
+            break
+    return replace(
+        best,
+        total_time=total,
+        build_time=build,
+        solve_time=solve_t,
+        iterations=iterations,
+        elastic=True,
+    )
+
+
+def _alternatives(ocp: Ocp, result: SqpResult) -> list[Array]:
+    """Other starting plans for an infeasible result: each aircraft in a violated constraint in
+    turn, turning at its full rate for the first steps (≈45° of heading), right then left, the
+    others keeping the plan found."""
+    terms = ocp.violation_terms(result.states)
+    conflicted = np.zeros(ocp.n_aircraft, dtype=bool)
+    if "forbidden" in terms:
+        conflicted |= terms["forbidden"].max(axis=(1, 2)) > FEASIBLE_M
+    if "separation" in terms:
+        i, j = np.triu_indices(ocp.n_aircraft, 1)
+        hit = terms["separation"].max(axis=1) > FEASIBLE_M
+        conflicted[i[hit]] = True
+        conflicted[j[hit]] = True
+    if "setpoints" in terms:
+        conflicted[ocp.sp_aircraft[terms["setpoints"] > FEASIBLE_M]] = True
+    if not ocp.free[1] or ocp.u_max[1] <= 0:
+        return []
+    steps = int(min(ocp.horizon, max(1, np.ceil(np.pi / 4 / (ocp.u_max[1] * ocp.period_s)))))
+    out = []
+    for a in (int(k) for k in np.flatnonzero(conflicted)):
+        for rate in (ocp.u_max[1], ocp.u_min[1]):
+            plan = result.inputs.copy()
+            plan[a, :, 1] = 0.0
+            plan[a, :steps, 1] = rate
+            out.append(ocp.clip(plan))
+    return out
+
+
+def _solve_once(
+    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+) -> SqpResult:
     start = time.perf_counter()
     inputs = ocp.clip(guess if guess is not None else initial_guess(ocp))
     states = ocp.rollout(inputs)

@@ -21,23 +21,8 @@ from tests.findings.variants import fly, variant, y_extent_m
 EXAMPLE = "scenario5_two_aircraft.atc"
 NAMES = ("blc", "sl-ac", "sl-dc")
 
+
 # measured on this variant and on the full example alike (the variant is a prefix of it)
-KEEPS_SEPARATION = {
-    "blc": (
-        "BLC loses separation: minimum 993 m at about 350 s. The global layer is in elastic mode "
-        "at every solve from 0 s to 330 s and both aircraft take the gap."
-    ),
-    "sl-ac": (
-        "SL-AC loses separation: minimum 2070 m at about 365 s. Its layer is in elastic mode at "
-        "every solve from 0 s to 360 s and both aircraft take the gap (at y = -1 and +1 km)."
-    ),
-}
-GOES_AROUND = {
-    "blc": "BLC: both aircraft take the gap (max |y| 1.9 and 0.0 km; the areas reach 61 km)",
-    "sl-ac": "SL-AC: both aircraft take the gap (max |y| 6.7 and 6.9 km; the areas reach 61 km)",
-}
-
-
 @pytest.fixture(scope="module")
 def scenario() -> Scenario:
     return variant(EXAMPLE, ("duration    45 min", "duration    20 min"))
@@ -61,13 +46,7 @@ def test_sl_dc_loses_separation(scenario: Scenario, runs: dict[str, RunResult]) 
     assert metrics["min_separation_m"] < scenario.settings.separation_m
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=r))
-        for n, r in KEEPS_SEPARATION.items()
-    ],
-)
+@pytest.mark.parametrize("name", ["blc", "sl-ac"])
 def test_blc_and_sl_ac_keep_separation(
     scenario: Scenario, runs: dict[str, RunResult], name: str
 ) -> None:
@@ -76,16 +55,13 @@ def test_blc_and_sl_ac_keep_separation(
     assert metrics["min_separation_m"] >= scenario.settings.separation_m
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=r))
-        for n, r in GOES_AROUND.items()
-    ],
-)
+@pytest.mark.parametrize("name", ["blc", "sl-ac"])
 def test_one_aircraft_goes_around(
     scenario: Scenario, runs: dict[str, RunResult], name: str
 ) -> None:
     y = runs[name].path.states[:, :, 1]
     farthest = np.nanmax(np.abs(y), axis=0)
-    assert sorted(farthest > y_extent_m(scenario)) == [False, True]
+    # going around, the path hugs the far side of an area: it reaches the areas' extent (to
+    # within the 0.1 km a hugging path may stay short of it), the other stays in the gap
+    assert sorted(farthest > y_extent_m(scenario) - 100.0) == [False, True]
+    assert min(farthest) < 2_000.0
