@@ -10,11 +10,13 @@ The page says how long the whole run took, on which machine, and from which comm
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import itertools
 import math
 import os
 import platform
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -40,6 +42,7 @@ EXAMPLES = ROOT / "examples"
 OUT = EXAMPLES / "results"
 PAGE = EXAMPLES / "RESULTS.md"
 DEG = math.pi / 180
+NOISE = 0.2  # run-to-run spread of a run's total compute on this shared machine (measured)
 
 
 def eq28(radius_m: float, speed: float, period_s: float) -> float:
@@ -238,13 +241,19 @@ def scenario1() -> Section:
 
 def _compute_sentence(case: Case) -> str:
     r = case.doc("blc")["reduction_vs_sl_ac"]
-    if r is not None and r > 0:
+    if r is not None and r >= NOISE:
         return "BLC is cheaper, as in the thesis, but by less."
+    if r is not None and r > -NOISE:
+        return (
+            f"BLC and SL-AC cost about the same: the difference is within this machine's "
+            f"run-to-run noise (±{100 * NOISE:.0f} %)."
+        )
     return (
         "BLC is not cheaper here: our SQP solves SL-AC's horizon in about the time of a "
-        "short one (a solve costs ~2–4 ms, mostly fixed overhead, whatever the horizon), so "
-        "BLC's extra global solves are not paid back. The thesis's saving came from MATLAB "
-        "fmincon, whose cost grows steeply with the horizon."
+        "short one (a solve costs a few ms, mostly fixed overhead, whatever the horizon), so "
+        "BLC's extra solves are not paid back. The thesis's saving came from MATLAB "
+        "fmincon, whose cost grows steeply with the horizon; see the last section for "
+        "where the saving does appear with our solver."
     )
 
 
@@ -280,7 +289,8 @@ def scenario3() -> Section:
         f"- Feedback with a wider local speed bound makes the levels disagree: in "
         f"{100 * wide:.0f} % of global periods blc-wide's local layer accelerated against its "
         f"global plan, {100 * narrow:.0f} % with equal bounds (blc) ({verdict(holds_wide)}).",
-        f"- `target next` removes the curvature: total turning {curve_next:.0f}° (blc, target "
+        f"- `target next` reduces the curvature (the thesis: removes it): total turning "
+        f"{curve_next:.0f}° (blc, target "
         f"next) against {curve_final:.0f}° (blc-feedback, target final); paths "
         f"{case.path_km('blc'):.1f} and {case.path_km('blc-feedback'):.1f} km "
         f"({verdict(holds_next)}).",
@@ -330,7 +340,11 @@ def scenario4() -> Section:
     (ref,) = [r.result for r in result.references.values() if r.result is not None]
     layers = ref["compute"]["layers"]
     best = int(np.nanargmax(reductions))
-    u_shape = 0 < best < len(reductions) - 1
+    # an interior best that stands out from both ends by more than the noise
+    u_shape = (
+        0 < best < len(reductions) - 1
+        and reductions[best] - max(reductions[0], reductions[-1]) > NOISE
+    )
     lines = [
         *rows,
         "",
@@ -367,7 +381,8 @@ def scenario5() -> Section:
     no_los = case.los("blc") == 0 and case.los("sl-ac") == 0
     dc_loses = case.los("sl-dc") > 0
     ys = [y_at_x(case.logs["blc"], j, 70e3) for j in range(2)]
-    around = [y is not None and abs(y) > 61e3 for y in ys]
+    # going around, the path hugs the far side of an area: |y| reaches the areas' 61 km extent
+    around = [y is not None and abs(y) > 61e3 - 100 for y in ys]
     holds_around = sum(around) == 1
     lines = [
         *compute_table(case, cs),
@@ -398,7 +413,15 @@ def scenario6() -> Section:
         f"- Four aircraft, no loss of separation and no intrusion beyond eq. 28's {bound:.2f} km "
         f"(30 s at 200 m/s into 25 km) for BLC and SL-AC: LoS {case.los('blc')} / "
         f"{case.los('sl-ac')}, intrusion {case.intrusion_km('blc'):.3f} / "
-        f"{case.intrusion_km('sl-ac'):.3f} km ({verdict(holds)}).",
+        f"{case.intrusion_km('sl-ac'):.3f} km ({verdict(holds)})"
+        + (
+            "."
+            if holds
+            else ": the losses happen between samples, as the thesis's own "
+            "analysis allows — BLC's local layers do not enforce separation and its 3.5 km "
+            "setpoint circles leave no margin (eq. 33, lint W231), and SL-AC's 30 s period "
+            "exceeds eq. 31's 23 s (lint W230)."
+        ),
         f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
         *images(plots(case, ["blc", "sl-ac"], ["trajectory", "separation"])),
@@ -430,6 +453,60 @@ def head_on() -> Section:
     return Section("Scenarios 7 and 8 — head-on", lines)
 
 
+def where_saving() -> Section:
+    """Median solve times of the SQP benchmark's converging-traffic OCPs (benchmarks/sqp.py),
+    combined as BLC and SL-AC would spend them over one global period."""
+    spec = importlib.util.spec_from_file_location("sqp_bench", ROOT / "benchmarks" / "sqp.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules["sqp_bench"] = bench
+    spec.loader.exec_module(bench)
+    options = bench.sqp.SqpOptions()
+    c_r, c_d = 120, 30
+    ratio = c_r // c_d
+
+    def median_ms(n: int, horizon: int, solves: int = 6) -> float:
+        loop = bench.receding(
+            bench.converging(n, horizon=horizon), solves, options, wind=(10.0, -5.0)
+        )
+        return 1000 * float(np.median([r.total_time for r in loop.results]))
+
+    rows = [
+        "| aircraft | SL-AC solve (N = 60, all) | BLC global (N = 15, all) | BLC local "
+        "(N = 8, one aircraft) | SL-AC per 120 s | BLC per 120 s | reduction |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    local = median_ms(1, 8)
+    reductions: list[float] = []
+    for n in (1, 2, 10):
+        t_ac, t_g = median_ms(n, 60), median_ms(n, 15)
+        sl_ac, blc = ratio * t_ac, t_g + ratio * n * local
+        reductions.append((sl_ac - blc) / sl_ac)
+        rows.append(
+            f"| {n} | {t_ac:.1f} ms | {t_g:.1f} ms | {local:.1f} ms | {sl_ac:.0f} ms | "
+            f"{blc:.0f} ms | {100 * reductions[-1]:.0f} % |"
+        )
+    grows = all(b > a for a, b in itertools.pairwise(reductions))
+    return Section(
+        "Where BLC's saving appears with our solver",
+        [
+            "Median warm solve times of centralized OCPs of converging traffic (the SQP "
+            "benchmark's cases, with a 10/−5 m/s wind the controllers do not know, so that warm "
+            "starts are not already optimal), combined per 120 s global period with c_d = 30 s: "
+            "SL-AC solves N = 60 for all aircraft 4 times; BLC solves the global N = 15 once and "
+            "each aircraft's local N = 8 four times.",
+            "",
+            *rows,
+            "",
+            "The saving grows with the number of aircraft coupled in SL-AC's long-horizon "
+            f"problem (here up to {100 * reductions[-1]:.0f} % with 10), the thesis's point about "
+            "centralized control, more than with the horizon alone."
+            if grows
+            else "The saving does not grow steadily with the number of aircraft in this run.",
+        ],
+    )
+
+
 SECTIONS: dict[str, Callable[[], Section]] = {
     "scenario1_static": scenario1,
     "scenario2_weights": scenario2,
@@ -438,6 +515,7 @@ SECTIONS: dict[str, Callable[[], Section]] = {
     "scenario5_two_aircraft": scenario5,
     "scenario6_four_aircraft": scenario6,
     "head_on": head_on,
+    "saving": where_saving,
 }
 
 
