@@ -338,7 +338,7 @@ class BiLevelController:
             ocp = self.local_solver.ocp(
                 x0,
                 _u_prev(plant, group),
-                self._targets(t_ms, group),
+                self._targets(t_ms, group, x0),
                 self._constraints(t_ms, group),
             )
             result, applied, failed = self.local_solver.solve(t_ms, group, ocp)
@@ -358,14 +358,20 @@ class BiLevelController:
             )
         return records
 
-    def _targets(self, t_ms: int, group: Sequence[int]) -> Array:
+    def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
-        intermediate dynamic destination), or the destination when the plan has none."""
+        intermediate dynamic destination), or the destination when the plan has none — or
+        when the destination itself is within the local look-ahead: the global plan's points
+        past its own terminal step carry no cost, and aiming at them made aircraft pass their
+        destination just outside the arrival radius and fly on."""
         targets = self.destinations[list(group)].copy()
         if self.spec.setpoints.target is Target.NEXT:
             count = self.spec.setpoints.count
+            local = self.spec.local_layer
+            reach = np.maximum(local.speed.high, x0[:, 2]) * local.lookahead_ms / 1000.0
+            near = np.linalg.norm(x0[:, :2] - targets, axis=1) <= reach
             for row, i in enumerate(group):
-                if i in self.setpoints:
+                if i in self.setpoints and not near[row]:
                     times, positions = self._ahead(i, t_ms, count + 1)
                     if len(times) == count + 1:
                         targets[row] = positions[count]

@@ -56,16 +56,6 @@ def test_every_blc_stays_within_eq28_for_the_local_period(runs: dict[str, RunRes
         assert result.metrics["max_intrusion_m"] <= bound, name
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "with the destination at 700 km, blc-90, blc-150 and blc-180 pass 6.2, 6.3 and 5.9 km from "
-        "it, outside the 5 km arrival radius (their setpoint radius is 6.26 km and `target next` "
-        "aims past the destination), and fly on without arriving; at 1000, 1100 and 1200 km other "
-        "points of the sweep miss it likewise. The full example (1500 km) happens to arrive at "
-        "every point."
-    ),
-)
 def test_every_blc_reaches_its_destination(runs: dict[str, RunResult]) -> None:
     missed = [
         name for name, r in runs.items() if r.metrics["aircraft"][0]["arrival_time_s"] is None
