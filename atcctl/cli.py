@@ -17,7 +17,7 @@ from atcctl.check import FileReport, all_codes, check_file
 from atcctl.cli_sweep import sweep_command
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.io.mcap_log import LogError, read_log
-from atcctl.lang.compile import compile_source
+from atcctl.lang.compile import Override, compile_source
 from atcctl.model.resolve import DERIVABLE, derive_controller
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
@@ -216,11 +216,37 @@ def _controller(scenario: Scenario, name: str | None, err: Console) -> Controlle
     return spec
 
 
+def _directory(path: Path, what: str, err: Console) -> None:
+    """Make sure ``path`` is (or can be) a directory before anything runs."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        err.print(
+            f"[bold red]error[/bold red]: {what} '{path}' cannot be a directory: {e.strerror or e}"
+        )
+        raise typer.Exit(EXIT_USAGE) from None
+
+
+def _writable(path: Path, err: Console) -> None:
+    """Make sure the log ``path`` can be written before the run starts, not after it."""
+    if path.is_dir():
+        err.print(
+            f"[bold red]error[/bold red]: --out '{path}' is a directory; give a file name, "
+            "e.g. runs/x.mcap"
+        )
+        raise typer.Exit(EXIT_USAGE)
+    _directory(path.parent, "the log's directory", err)
+    try:
+        with path.open("ab"):
+            pass
+    except OSError as e:
+        err.print(f"[bold red]error[/bold red]: cannot write the log '{path}': {e.strerror or e}")
+        raise typer.Exit(EXIT_USAGE) from None
+
+
 def _run_one(
     scenario: Scenario, spec: Controller, out: Path | None, err: Console, label: str
 ) -> RunResult:
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
     end_s = scenario.settings.duration_cap_ms / 1000.0
     with Progress(
         TextColumn("[bold]{task.description}"),
@@ -272,6 +298,7 @@ def run_command(
     scenario = _load(file, err)
     spec = _controller(scenario, controller, err)
     log = out or _default_log(Path("runs"), file, spec.name)
+    _writable(log, err)
     result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
     doc = result_document(result.metrics, spec.name, spec.derived_from, str(log))
     if as_json:
@@ -312,6 +339,12 @@ def compare(
         err.print("error: --controllers needs at least one name")
         raise typer.Exit(EXIT_USAGE)
     specs = [_controller(scenario, n, err) for n in names]
+    if len({spec.name for spec in specs}) < len(specs):
+        err.print("error: --controllers names a controller twice; each gets one log")
+        raise typer.Exit(EXIT_USAGE)
+    _directory(out, "--out", err)
+    if plots is not None:
+        _directory(plots, "--plots", err)
     results = []
     logs: list[Path] = []
     interrupted = False
@@ -372,7 +405,14 @@ def report(
     except LogError as e:
         err.print(f"[bold red]error[/bold red]: {e}")
         raise typer.Exit(EXIT_ERRORS) from None
-    compiled = compile_source(logged.source, logged.path)
+    if not logged.model:
+        err.print(
+            f"[bold red]error[/bold red]: {log} holds no run record: the run was killed "
+            "before it logged anything, or this is not an atcctl log"
+        )
+        raise typer.Exit(EXIT_ERRORS)
+    overrides = [Override(o["name"], tuple(o["keys"]), o["value"]) for o in logged.overrides]
+    compiled = compile_source(logged.source, logged.path, overrides)
     if compiled.scenario is None:
         err.print(f"error: the scenario stored in {log} no longer compiles")
         raise typer.Exit(EXIT_ERRORS)
@@ -427,6 +467,12 @@ def plot_command(
         except LogError as e:
             err.print(f"[bold red]error[/bold red]: {e}")
             raise typer.Exit(EXIT_ERRORS) from None
+        if not logged.model:
+            err.print(
+                f"[bold red]error[/bold red]: {log} holds no run record: the run was "
+                "killed before it logged anything, or this is not an atcctl log"
+            )
+            raise typer.Exit(EXIT_ERRORS)
         if not logged.complete:
             err.print(
                 f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what "

@@ -63,6 +63,15 @@ def sweep_command(
         axes = [parse_axis(s) for s in settings]
     except SweepError as e:
         raise _fail(err, str(e)) from None
+    labels = [a.label for a in axes]
+    if len(set(labels)) < len(labels):
+        twice = next(label for label in labels if labels.count(label) > 1)
+        raise _fail(err, f"--set {twice} is given twice; give its values once, comma-separated")
+    for axis in axes:
+        if len(set(axis.values)) < len(axis.values):
+            raise _fail(err, f"--set {axis.label} repeats a value: {', '.join(axis.values)}")
+    if jobs < 1:
+        raise _fail(err, f"--jobs must be at least 1, found {jobs}")
     base = check_source(source, str(file))
     if base.scenario is None:
         for d in base.diagnostics:
@@ -122,6 +131,12 @@ def sweep_command(
             bar.update(task, completed=done, total=total)
 
         result = sweep(source, str(file), controller, axes, jobs, out, progress)
+    if result.interrupted:
+        err.print(
+            f"[yellow]interrupted[/yellow]: {len(result.points)} of {n_points} points "
+            "ran (runs stopped early are marked in their results); logs are in "
+            f"{out}"
+        )
     failed = [r for r in result.points if r.result is None]
     if as_json:
         stdout.print_json(json.dumps(_document(file, base.scenario.title, controller, result)))
@@ -136,7 +151,7 @@ def sweep_command(
         target = plots / f"{file.stem}.sweep.png"
         sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
         err.print(f"plot: {target}")
-    raise typer.Exit(EXIT_ERRORS if failed else EXIT_OK)
+    raise typer.Exit(130 if result.interrupted else EXIT_ERRORS if failed else EXIT_OK)
 
 
 def _document(file: Path, title: str, controller: str, result: SweepResult) -> dict[str, Any]:
@@ -145,6 +160,7 @@ def _document(file: Path, title: str, controller: str, result: SweepResult) -> d
         "scenario": title,
         "controller": controller,
         "reference": REFERENCE,
+        "interrupted": result.interrupted,
         "axes": [{"name": a.label, "values": list(a.values)} for a in result.axes],
         "points": [
             {"set": dict(r.point.settings), "errors": r.errors, "result": r.result}

@@ -259,3 +259,25 @@ def test_a_killed_run_leaves_a_log_that_report_reads(tmp_path: Path) -> None:
     assert reported.exit_code == 0, reported.output
     assert "ends early (the run was killed)" in reported.stderr
     assert "interrupted at" in reported.stdout
+
+
+def test_output_paths_are_checked_before_running(tmp_path: Path) -> None:
+    directory = tmp_path / "adir"
+    directory.mkdir()
+    ran = invoke("run", str(EXAMPLES / "head_on.atc"), "--out", str(directory))
+    assert ran.exit_code == 2 and "is a directory" in ran.output
+    a_file = tmp_path / "afile"
+    a_file.write_text("")
+    compared = invoke(
+        "compare", str(EXAMPLES / "head_on.atc"), "--controllers", "blc", "--out", str(a_file)
+    )
+    assert compared.exit_code == 2 and "cannot be a directory" in compared.output
+    twice = invoke("compare", str(EXAMPLES / "head_on.atc"), "--controllers", "blc,blc")
+    assert twice.exit_code == 2 and "twice" in twice.output
+
+
+def test_a_log_without_a_run_record_is_an_error(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    reported = invoke("report", str(empty))
+    assert reported.exit_code == 1 and "holds no run record" in reported.output

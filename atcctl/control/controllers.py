@@ -174,17 +174,17 @@ class LayerSolver:
         return np.stack(guess), np.stack(lam)
 
     def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> tuple[SqpResult, Array, bool]:
-        """The SQP result, the inputs to apply (n, 2) and whether the solve failed (then the
-        shifted previous plan, or straight flight, is applied)."""
+        """The SQP result, the plan to use (n, N, 2) and whether the solve failed (then the plan
+        is the shifted previous one, or straight flight when there is none)."""
         guess, lam = self._warm(group, t_ms)
         result = solve(ocp, guess, self.options, lam)
         failed = result.status is SqpStatus.FAILED
         if failed:
             fallback = guess if guess is not None else ocp.clip(np.zeros_like(result.inputs))
-            return result, fallback[:, 0], True
+            return result, fallback, True
         for row, i in enumerate(group):
             self.memory[i] = _Memory(result.inputs[row], result.costates[row], t_ms)
-        return result, result.inputs[:, 0], False
+        return result, result.inputs, False
 
 
 def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
@@ -212,9 +212,9 @@ class SingleLevelController:
                 continue
             x0 = plant.states[group].copy()
             ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-            result, applied, failed = self.solver.solve(t_ms, group, ocp)
+            result, plan, failed = self.solver.solve(t_ms, group, ocp)
             for row, i in enumerate(group):
-                plant.hold(i, applied[row])
+                plant.hold(i, plan[row, 0])
             layer = self.spec.layer
             records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
             records.append(
@@ -223,8 +223,8 @@ class SingleLevelController:
                     layer.name,
                     layer.role,
                     tuple(group),
-                    result.states,
-                    result.inputs,
+                    ocp.rollout(plan) if failed else result.states,
+                    plan,
                     layer.period_ms,
                 )
             )
@@ -276,8 +276,7 @@ class BiLevelController:
         layer = self.spec.global_layer
         x0 = np.stack([self._global_start(t_ms, i, plant) for i in group])
         ocp = self.global_solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-        result, _applied, failed = self.global_solver.solve(t_ms, group, ocp)
-        plan = result.inputs if not failed else ocp.clip(np.zeros_like(result.inputs))
+        result, plan, failed = self.global_solver.solve(t_ms, group, ocp)
         times, positions = self._rollout_setpoints(t_ms, x0, plan)
         states = ocp.rollout(plan)
         for row, i in enumerate(group):
@@ -341,9 +340,9 @@ class BiLevelController:
                 self._targets(t_ms, group, x0),
                 self._constraints(t_ms, group),
             )
-            result, applied, failed = self.local_solver.solve(t_ms, group, ocp)
+            result, plan, failed = self.local_solver.solve(t_ms, group, ocp)
             for row, i in enumerate(group):
-                plant.hold(i, applied[row])
+                plant.hold(i, plan[row, 0])
             records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
             records.append(
                 PlanRecord(
@@ -351,8 +350,8 @@ class BiLevelController:
                     layer.name,
                     layer.role,
                     tuple(group),
-                    result.states,
-                    result.inputs,
+                    ocp.rollout(plan) if failed else result.states,
+                    plan,
                     layer.period_ms,
                 )
             )

@@ -260,6 +260,15 @@ def _run_schema() -> dict[str, Any]:
             "layers": _arr(layer),
             "path": _str("the scenario file's path as given"),
             "source": _str("the scenario source text"),
+            "overrides": _arr(
+                _obj(
+                    {
+                        "name": _str("block"),
+                        "keys": _arr(_str("setting")),
+                        "value": _str("value as written"),
+                    }
+                ),
+            ),
             "model": {"type": "object", "description": "the compiled model, SI units, ms"},
         },
     )
@@ -700,7 +709,10 @@ class LogWriter:
         controller: str,
         derived_from: str | None,
         layers: list[dict[str, Any]],
+        overrides: Sequence[Mapping[str, Any]] = (),
     ) -> None:
+        """``overrides``: settings given outside the file (a sweep's ``--set``), as
+        ``{"name", "keys", "value"}``; `report` applies them again to the logged source."""
         self._file: IO[bytes] = open(path, "wb")  # noqa: SIM115 - closed by close()
         self._closed = False
         self._last_ms = 0
@@ -708,7 +720,7 @@ class LogWriter:
             scenario, {a.name: _PALETTE[i % len(_PALETTE)] for i, a in enumerate(scenario.aircraft)}
         )
         try:
-            self._start(scenario, controller, derived_from, layers)
+            self._start(scenario, controller, derived_from, layers, overrides)
         except BaseException:
             self._closed = True
             self._file.close()
@@ -720,6 +732,7 @@ class LogWriter:
         controller: str,
         derived_from: str | None,
         layers: list[dict[str, Any]],
+        overrides: Sequence[Mapping[str, Any]],
     ) -> None:
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         self._writer.start(library=f"atcctl/{__version__} {LIBRARY_IDENTIFIER}")
@@ -744,6 +757,14 @@ class LogWriter:
                 "layers": _jsonable(layers),
                 "path": scenario.path,
                 "source": scenario.source,
+                "overrides": [
+                    {
+                        "name": str(o["name"]),
+                        "keys": [str(k) for k in o["keys"]],
+                        "value": str(o["value"]),
+                    }
+                    for o in overrides
+                ],
                 "model": scenario_to_json(scenario),
             },
         )
@@ -918,6 +939,7 @@ class LoggedRun:
 
     source: str
     path: str
+    overrides: list[dict[str, Any]]  # settings given outside the file (a sweep's --set)
     controller: str
     derived_from: str | None
     layers: list[dict[str, Any]]
@@ -1074,6 +1096,7 @@ def read_log(path: Path) -> LoggedRun:
     return LoggedRun(
         source=str(run.get("source", "")),
         path=str(run.get("path", "")),
+        overrides=list(run.get("overrides", [])),
         controller=str(run.get("controller", "")),
         derived_from=run.get("derived_from"),
         layers=list(run.get("layers", [])),

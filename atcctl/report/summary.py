@@ -35,14 +35,18 @@ def result_document(
     }
 
 
+def reduction(t_sl_ac: float, t_x: float) -> float | None:
+    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC."""
+    return (t_sl_ac - t_x) / t_sl_ac if t_sl_ac > 0 else None
+
+
 def add_reductions(results: list[dict[str, Any]]) -> None:
-    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC for every controller, when SL-AC ran."""
+    """Eq. 29 for every controller, when SL-AC ran."""
     base = next((r for r in results if r["controller"] == "sl-ac"), None)
     if base is None:
         return
-    t_ac = base["compute"]["total_s"]
     for r in results:
-        r["reduction_vs_sl_ac"] = (t_ac - r["compute"]["total_s"]) / t_ac if t_ac > 0 else None
+        r["reduction_vs_sl_ac"] = reduction(base["compute"]["total_s"], r["compute"]["total_s"])
 
 
 def _km(m: float | None) -> str:

@@ -13,9 +13,9 @@ from atcctl.sim.sweep import SweepResult
 
 
 def _number(text: str) -> float | None:
-    digits = text.rstrip("abcdefghijklmnopqrstuvwxyz/^²")
+    """A bare number (the sweep's SI value); None for a value written with its unit."""
     try:
-        return float(digits)
+        return float(text)
     except ValueError:
         return None
 
@@ -23,12 +23,16 @@ def _number(text: str) -> float | None:
 def sweep_plot(result: SweepResult, path: Path, title: str) -> Figure:
     """Against the first axis's values (the other axes, if any, as separate lines)."""
     axis = result.axes[0]
+    # Bare numbers are plotted at their value; values written with units at their position in
+    # the grid, labelled as written (60s and 2min must not plot at 60 and 2).
+    numeric = all(_number(v) is not None for v in axis.values)
+    position = {v: _number(v) or 0.0 if numeric else float(k) for k, v in enumerate(axis.values)}
     fig = Figure(figsize=(8, 6), constrained_layout=True)
     top, bottom = fig.subplots(2, 1, sharex=True)
     groups: dict[tuple[tuple[str, str], ...], list[tuple[float, dict[str, Any]]]] = {}
     for r in result.points:
-        x = _number(r.point.settings[0][1])
-        if r.result is None or x is None:
+        x = position[r.point.settings[0][1]]
+        if r.result is None:
             continue
         groups.setdefault(r.point.settings[1:], []).append((x, r.result))
     for rest, rows in groups.items():
@@ -59,7 +63,9 @@ def sweep_plot(result: SweepResult, path: Path, title: str) -> Figure:
     bottom.set_ylabel("solve time per solve, ms")
     bottom.set_yscale("log")
     bottom.yaxis.set_major_formatter(ScalarFormatter())
-    bottom.set_xlabel(axis.label)
+    bottom.set_xlabel(f"{axis.label} (SI units)" if numeric else axis.label)
+    if not numeric:
+        bottom.set_xticks(list(position.values()), list(position.keys()))
     bottom.grid(True, which="both", alpha=0.3)
     if bottom.get_legend_handles_labels()[0]:
         bottom.legend(fontsize="small")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +30,7 @@ from atcctl.control.controllers import (
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
-from atcctl.model.scenario import BiLevel, Controller, Scenario
+from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.metrics import PlantPath, run_metrics
 from atcctl.sim.plant import Plant
 from atcctl.sim.scheduler import Priority, Scheduler
@@ -176,7 +176,10 @@ def run(
     spec: Controller,
     log_path: Path | None = None,
     progress: Callable[[Progress], None] | None = None,
+    overrides: Sequence[Mapping[str, Any]] = (),
 ) -> RunResult:
+    """Run ``spec`` on ``scenario``; ``overrides`` (the settings a sweep gave outside the file)
+    are recorded in the log so that `report` rebuilds the same scenario."""
     plant = Plant(scenario)
     controller: SingleLevelController | BiLevelController = build_controller(spec, scenario)
     layers = layer_table(spec)
@@ -185,7 +188,7 @@ def run(
     if log_path:
         from atcctl.io.mcap_log import LogWriter
 
-        log = LogWriter(log_path, scenario, spec.name, derived, layers)
+        log = LogWriter(log_path, scenario, spec.name, derived, layers, overrides)
     rec = _Recorder(plant.names, log)
     scheduler = Scheduler()
     end_ms = scenario.settings.duration_cap_ms
@@ -226,30 +229,30 @@ def run(
 
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
     interrupted = False
+    # Whatever ends the run (the end, Ctrl-C, a failure), the log gets the metrics of what ran
+    # and is closed; the SIGINT handler stays in place until then, so a Ctrl-C cannot cut it.
     with _sigint_stops() as asked:
         try:
-            scheduler.run(end_ms, stop=lambda: asked() or not plant.active.any())
-            interrupted = asked()
-        except KeyboardInterrupt:  # raised by a caller's progress callback, say
-            interrupted = True
-    try:
-        if interrupted and log is not None:
-            log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
-    finally:
-        path = rec.path()
-        metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers)
-        metrics["interrupted"] = interrupted
-        if log is not None:
-            for ev in metrics["intrusions"]:
-                log.event(int(ev["start_s"] * 1000), "intrusion", ev)
-            for ev in metrics["los_events"]:
-                log.event(int(ev["start_s"] * 1000), "loss_of_separation", ev)
-            log.metrics(metrics)
-            log.close()
+            try:
+                scheduler.run(end_ms, stop=lambda: asked() or not plant.active.any())
+                interrupted = asked()
+            except KeyboardInterrupt:  # raised by a caller's progress callback, say
+                interrupted = True
+            if interrupted and log is not None:
+                log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
+        finally:
+            path = rec.path()
+            metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers)
+            metrics["interrupted"] = interrupted
+            if log is not None:
+                try:
+                    for ev in metrics["intrusions"]:
+                        log.event(int(ev["start_s"] * 1000), "intrusion", ev)
+                    for ev in metrics["los_events"]:
+                        log.event(int(ev["start_s"] * 1000), "loss_of_separation", ev)
+                    log.metrics(metrics)
+                finally:
+                    log.close()
     return RunResult(
         scenario, spec, path, plant.arrival_ms, rec.solves, layers, metrics, interrupted, log_path
     )
-
-
-def is_bilevel(spec: Controller) -> bool:
-    return isinstance(spec, BiLevel)

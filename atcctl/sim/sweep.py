@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,7 +17,7 @@ from typing import Any
 from atcctl.check import check_source
 from atcctl.lang.compile import Override
 from atcctl.model.resolve import derive_controller
-from atcctl.report.summary import result_document
+from atcctl.report.summary import reduction, result_document
 from atcctl.sim.run import run
 
 REFERENCE = "sl-ac"
@@ -88,7 +88,6 @@ class PointResult:
     point: Point
     result: dict[str, Any] | None  # the result document, None when the point failed
     errors: list[str] = field(default_factory=list)  # why it failed
-    reference_key: str | None = None  # which SL-AC run is this point's reference
 
 
 def run_point(
@@ -103,23 +102,32 @@ def run_point(
     spec = derive_controller(report.scenario, controller)
     if spec is None:
         return PointResult(point, None, [f"no controller '{controller}' at this point"])
-    outcome = run(report.scenario, spec, log)
+    outcome = run(
+        report.scenario,
+        spec,
+        log,
+        overrides=[
+            {"name": o.name, "keys": list(o.keys), "value": o.value} for o in point.overrides
+        ],
+    )
     doc = result_document(outcome.metrics, spec.name, spec.derived_from, str(log) if log else None)
-    reference = derive_controller(report.scenario, REFERENCE)
-    key = repr(reference.layers) if reference is not None else None
-    return PointResult(point, doc, [], key)
-
-
-def run_reference(source: str, path: str, point: Point, log: Path | None) -> PointResult:
-    """SL-AC at a point: the baseline of eq. 29 (shared by every point with the same SL-AC)."""
-    return run_point(source, path, REFERENCE, point, log)
+    return PointResult(point, doc, [])
 
 
 @dataclass(frozen=True)
 class SweepResult:
     axes: list[Axis]
-    points: list[PointResult]
+    points: list[PointResult]  # in grid order; an interrupted sweep lists those that ran
     references: dict[str, PointResult]  # by SL-AC configuration
+    interrupted: bool = False
+
+
+def _reference_key(source: str, path: str, point: Point) -> str | None:
+    report = check_source(source, path, point.overrides)
+    if report.scenario is None:
+        return None
+    reference = derive_controller(report.scenario, REFERENCE)
+    return repr(reference.layers) if reference is not None else None
 
 
 def sweep(
@@ -131,53 +139,64 @@ def sweep(
     log_dir: Path | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
+    """The grid's points and their SL-AC references, all in one pool: they run under the same
+    load, so eq. 29 compares like with like. Ctrl-C cancels what has not started; the runs that
+    are going stop at their next instant (their logs are finished) and the sweep returns what
+    it has, marked interrupted."""
     points = grid(axes)
     stem = Path(path).stem
 
     def log_for(name: str, point: Point) -> Path | None:
         return log_dir / f"{stem}.sweep.{name}.{point.index:03d}.mcap" if log_dir else None
 
+    keys = {p.index: _reference_key(source, path, p) for p in points}
+    wanted: dict[str, Point] = {}
+    for p in points:
+        key = keys[p.index]
+        if key is not None and key not in wanted:
+            wanted[key] = p
     results: dict[int, PointResult] = {}
     references: dict[str, PointResult] = {}
-    done = 0
-    total = len(points)
-    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = {
-            pool.submit(run_point, source, path, controller, p, log_for(controller, p)): p
-            for p in points
-        }
-        for future in as_completed(futures):
-            r = future.result()
-            results[r.point.index] = r
-            done += 1
-            if progress is not None:
-                progress(done, total)
-        # the reference runs: one SL-AC per distinct SL-AC configuration among the points
-        wanted: dict[str, Point] = {}
-        for r in results.values():
-            if r.reference_key is not None and r.reference_key not in wanted:
-                wanted[r.reference_key] = r.point
-        total += len(wanted)
-        if controller == REFERENCE:
-            for key, point in wanted.items():
-                references[key] = results[point.index]
-                done += 1
-        else:
-            ref_futures = {
-                pool.submit(run_reference, source, path, p, log_for(REFERENCE, p)): key
-                for key, p in wanted.items()
-            }
-            for future in as_completed(ref_futures):
-                references[ref_futures[future]] = future.result()
-                done += 1
-                if progress is not None:
-                    progress(done, total)
-    ordered = [results[p.index] for p in points]
-    for r in ordered:
-        ref = references.get(r.reference_key or "")
-        if r.result is not None and ref is not None and ref.result is not None:
-            t_ac = ref.result["compute"]["total_s"]
-            r.result["reduction_vs_sl_ac"] = (
-                (t_ac - r.result["compute"]["total_s"]) / t_ac if t_ac > 0 else None
+    interrupted = False
+    pool = ProcessPoolExecutor(max_workers=max(1, jobs))
+    try:
+        futures: dict[Future[PointResult], tuple[str, Any]] = {}
+        for p in points:
+            futures[pool.submit(run_point, source, path, controller, p, log_for(controller, p))] = (
+                "point",
+                p.index,
             )
-    return SweepResult(list(axes), ordered, references)
+        if controller != REFERENCE:
+            for key, p in wanted.items():
+                futures[
+                    pool.submit(run_point, source, path, REFERENCE, p, log_for(REFERENCE, p))
+                ] = ("reference", key)
+        for done, future in enumerate(as_completed(futures), start=1):
+            kind, key = futures[future]
+            r = future.result()
+            if kind == "point":
+                results[key] = r
+            else:
+                references[key] = r
+            if progress is not None:
+                progress(done, len(futures))
+    except KeyboardInterrupt:
+        interrupted = True
+        pool.shutdown(wait=True, cancel_futures=True)
+        for future, (kind, key) in futures.items():
+            if future.done() and not future.cancelled() and future.exception() is None:
+                (results if kind == "point" else references)[key] = future.result()
+    finally:
+        pool.shutdown(wait=True)
+    if controller == REFERENCE:
+        for key, p in wanted.items():
+            if p.index in results:
+                references[key] = results[p.index]
+    ordered = [results[p.index] for p in points if p.index in results]
+    for r in ordered:
+        ref = references.get(keys[r.point.index] or "")
+        if r.result is not None and ref is not None and ref.result is not None:
+            r.result["reduction_vs_sl_ac"] = reduction(
+                ref.result["compute"]["total_s"], r.result["compute"]["total_s"]
+            )
+    return SweepResult(list(axes), ordered, references, interrupted)

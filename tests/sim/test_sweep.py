@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -127,3 +128,45 @@ def test_sweep_cli(tmp_path: Path) -> None:
     assert "--set rough.period=60km" in bad_value.output and "nothing was run" in bad_value.output
     bad_grid = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=100"])
     assert bad_grid.exit_code == 1 and "E211" in bad_grid.output  # 100 s is not a multiple of 30
+
+
+def test_report_of_a_sweep_log_rebuilds_the_point_with_its_overrides(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    runner = CliRunner()
+    swept = runner.invoke(
+        app,
+        [
+            "sweep",
+            str(f),
+            "-c",
+            "blc",
+            "--set",
+            "AC1.destination=(150,0)km",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+    )
+    assert swept.exit_code == 0, swept.output
+    point = json.loads(swept.stdout)["points"][0]["result"]
+    log = tmp_path / "small.sweep.blc.000.mcap"
+    reported = runner.invoke(app, ["report", str(log), "--json"])
+    assert reported.exit_code == 0, reported.output
+    result = json.loads(reported.stdout)["results"][0]
+    assert result["aircraft"] == point["aircraft"]
+    assert result["max_intrusion_m"] == point["max_intrusion_m"]
+
+
+def test_sweep_usage_errors(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    runner = CliRunner()
+    twice = runner.invoke(
+        app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "--set", "rough.period=120"]
+    )
+    assert twice.exit_code == 2 and "given twice" in twice.output
+    repeated = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60,60"])
+    assert repeated.exit_code == 2 and "repeats a value" in repeated.output
+    jobs = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "-j", "0"])
+    assert jobs.exit_code == 2 and "--jobs must be at least 1" in jobs.output
