@@ -360,10 +360,12 @@ def scenario4() -> Section:
         f"- The U-shaped compute curve of fig. 27: the largest reduction is at c_r = "
         f"{result.points[best].point.settings[0][1]} s ({verdict(u_shape)}: "
         + (
-            "an interior minimum of BLC's compute)."
+            "an interior minimum of BLC's compute, clear of the noise)."
             if u_shape
-            else "our per-solve cost barely grows with the horizon, so neither the long global "
-            "horizon at small c_r nor the long local one at large c_r costs much more)."
+            else f"the reductions span {100 * (np.nanmax(reductions) - np.nanmin(reductions)):.0f}"
+            " percentage points, about this machine's run-to-run noise: our per-solve cost barely"
+            " grows with the horizon, so neither the long global horizon at small c_r nor the "
+            "long local one at large c_r costs much more)."
         ),
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
         f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
