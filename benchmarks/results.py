@@ -43,6 +43,7 @@ OUT = EXAMPLES / "results"
 PAGE = EXAMPLES / "RESULTS.md"
 DEG = math.pi / 180
 NOISE = 0.2  # run-to-run spread of a run's total compute on this shared machine (measured)
+SWEEP_REPEATS = 3
 
 
 def eq28(radius_m: float, speed: float, period_s: float) -> float:
@@ -305,21 +306,38 @@ def scenario4() -> Section:
     name = "scenario4_compute"
     path = EXAMPLES / f"{name}.atc"
     start = time.perf_counter()
-    result = sweep(
-        path.read_text(),
-        str(path),
-        "blc",
-        [parse_axis("rough.period=60,90,120,150,180,300")],
-        2,
-        OUT,
-    )
+    # Three sweeps: one run's eq. 29 moves by ±20 % on this shared machine, so the verdict is
+    # taken on each point's median reduction over the three.
+    sweeps = [
+        sweep(
+            path.read_text(),
+            str(path),
+            "blc",
+            [parse_axis("rough.period=60,90,120,150,180,300")],
+            2,
+            OUT,
+        )
+        for _ in range(SWEEP_REPEATS)
+    ]
+    result = sweeps[-1]
     seconds = time.perf_counter() - start
+
+    def median_reduction(k: int) -> float:
+        values = [
+            doc["reduction_vs_sl_ac"]
+            for sw in sweeps
+            if (doc := sw.points[k].result) is not None and doc["reduction_vs_sl_ac"] is not None
+        ]
+        return float(np.median(values)) if values else math.nan
+
+    medians = [median_reduction(k) for k in range(len(result.points))]
     sweep_plot(result, OUT / f"{name}.sweep.png", "Scenario 4: BLC against SL-AC over c_r")
     rows = [
-        "| c_r | N_r | N_d | BLC total | global mean / max | local mean / max | reduction |",
+        "| c_r | N_r | N_d | BLC total | global mean / max | local mean / max | reduction "
+        f"(median of {SWEEP_REPEATS}) |",
         "|---|---|---|---|---|---|---|",
     ]
-    reductions = []
+    reductions: list[float] = []
     n_r: list[int] = []
     n_d: list[int] = []
     for r in result.points:
@@ -327,15 +345,15 @@ def scenario4() -> Section:
         assert d is not None, r.errors
         by = {x["role"]: x for x in d["compute"]["layers"]}
         g, loc = by["global"], by["local"]
-        red = d["reduction_vs_sl_ac"]
-        reductions.append(red if red is not None else math.nan)
+        red = medians[len(reductions)]
+        reductions.append(red)
         n_r.append(int(g["horizon"]))
         n_d.append(int(loc["horizon"]))
         rows.append(
             f"| {r.point.settings[0][1]} s | {g['horizon']} | {loc['horizon']} | "
             f"{d['compute']['total_s']:.2f} s | {1000 * g['mean_s']:.1f} / {1000 * g['max_s']:.1f}"
             f" ms | {1000 * loc['mean_s']:.1f} / {1000 * loc['max_s']:.1f} ms | "
-            f"{'—' if red is None else f'{100 * red:.0f} %'} |"
+            f"{100 * red:.0f} % |"
         )
     (ref,) = [r.result for r in result.references.values() if r.result is not None]
     layers = ref["compute"]["layers"]
@@ -370,7 +388,7 @@ def scenario4() -> Section:
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
         f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
         f"{42.4 / max(max(x['max_s'] for x in layers), 1e-9):,.0f}× less. The sweep took "
-        f"{seconds:.0f} s.",
+        f"{seconds:.0f} s ({SWEEP_REPEATS} sweeps; the other columns are the last one's).",
         "",
         f"![sweep](results/{name}.sweep.png)",
     ]
