@@ -16,7 +16,7 @@ from atcctl import __version__
 from atcctl.check import FileReport, all_codes, check_file
 from atcctl.cli_sweep import sweep_command
 from atcctl.diagnostics import did_you_mean, summary_line
-from atcctl.io.mcap_log import LogError, read_log
+from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import Override, compile_source
 from atcctl.model.resolve import DERIVABLE, derive_controller
 from atcctl.model.scenario import Controller, Scenario
@@ -390,13 +390,9 @@ def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Pat
     return written
 
 
-@app.command()
-def report(
-    log: Annotated[Path, typer.Argument(help="An MCAP log written by run or compare.")],
-    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
-) -> None:
-    """The summary of a run, rebuilt from its log alone."""
-    stdout, err = _consoles()
+def _read(log: Path, err: Console) -> LoggedRun:
+    """A run log, or the reason it cannot be one and the exit status (2 unreadable, 1 not a
+    run log); a log a killed run left is read with a note."""
     try:
         logged = read_log(log)
     except OSError as e:
@@ -411,6 +407,22 @@ def report(
             "before it logged anything, or this is not an atcctl log"
         )
         raise typer.Exit(EXIT_ERRORS)
+    if not logged.complete:
+        err.print(
+            f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what it "
+            "had logged"
+        )
+    return logged
+
+
+@app.command()
+def report(
+    log: Annotated[Path, typer.Argument(help="An MCAP log written by run or compare.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+) -> None:
+    """The summary of a run, rebuilt from its log alone."""
+    stdout, err = _consoles()
+    logged = _read(log, err)
     overrides = [Override(o["name"], tuple(o["keys"]), o["value"]) for o in logged.overrides]
     compiled = compile_source(logged.source, logged.path, overrides)
     if compiled.scenario is None:
@@ -419,11 +431,6 @@ def report(
     scenario = compiled.scenario
     metrics = metrics_from_log(logged, scenario)
     doc = result_document(metrics, logged.controller, logged.derived_from, str(log))
-    if not logged.complete:
-        err.print(
-            f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what "
-            "it had logged"
-        )
     if as_json:
         stdout.print_json(
             json.dumps({"file": logged.path, "scenario": scenario.title, "results": [doc]})
@@ -459,26 +466,7 @@ def plot_command(
         raise typer.Exit(EXIT_USAGE) from None
     runs = []
     for log in logs:
-        try:
-            logged = read_log(log)
-        except OSError as e:
-            err.print(f"[bold red]error[/bold red]: cannot read '{log}': {e.strerror or e}")
-            raise typer.Exit(EXIT_USAGE) from None
-        except LogError as e:
-            err.print(f"[bold red]error[/bold red]: {e}")
-            raise typer.Exit(EXIT_ERRORS) from None
-        if not logged.model:
-            err.print(
-                f"[bold red]error[/bold red]: {log} holds no run record: the run was "
-                "killed before it logged anything, or this is not an atcctl log"
-            )
-            raise typer.Exit(EXIT_ERRORS)
-        if not logged.complete:
-            err.print(
-                f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what "
-                "it had logged"
-            )
-        runs.append(logged)
+        runs.append(_read(log, err))
     # the controllers name the logs; where two logs ran the same one, their files tell them apart
     names = [r.controller for r in runs]
     labels = [

@@ -187,6 +187,21 @@ class LayerSolver:
         return result, result.inputs, False
 
 
+def _solve_and_hold(
+    solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp, plant: PlantView
+) -> list[Record]:
+    """Solve, hold each aircraft's first input on the plant, and say what was done."""
+    result, plan, failed = solver.solve(t_ms, group, ocp)
+    for row, i in enumerate(group):
+        plant.hold(i, plan[row, 0])
+    layer = solver.layer
+    states = ocp.rollout(plan) if failed else result.states
+    return [
+        SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed),
+        PlanRecord(t_ms, layer.name, layer.role, tuple(group), states, plan, layer.period_ms),
+    ]
+
+
 def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
     return np.asarray(plant.inputs[list(group)], dtype=float).reshape(len(group), 2)
 
@@ -212,22 +227,7 @@ class SingleLevelController:
                 continue
             x0 = plant.states[group].copy()
             ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-            result, plan, failed = self.solver.solve(t_ms, group, ocp)
-            for row, i in enumerate(group):
-                plant.hold(i, plan[row, 0])
-            layer = self.spec.layer
-            records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
-            records.append(
-                PlanRecord(
-                    t_ms,
-                    layer.name,
-                    layer.role,
-                    tuple(group),
-                    ocp.rollout(plan) if failed else result.states,
-                    plan,
-                    layer.period_ms,
-                )
-            )
+            records += _solve_and_hold(self.solver, t_ms, group, ocp, plant)
         return records
 
 
@@ -340,21 +340,7 @@ class BiLevelController:
                 self._targets(t_ms, group, x0),
                 self._constraints(t_ms, group),
             )
-            result, plan, failed = self.local_solver.solve(t_ms, group, ocp)
-            for row, i in enumerate(group):
-                plant.hold(i, plan[row, 0])
-            records.append(SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed))
-            records.append(
-                PlanRecord(
-                    t_ms,
-                    layer.name,
-                    layer.role,
-                    tuple(group),
-                    ocp.rollout(plan) if failed else result.states,
-                    plan,
-                    layer.period_ms,
-                )
-            )
+            records += _solve_and_hold(self.local_solver, t_ms, group, ocp, plant)
         return records
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
