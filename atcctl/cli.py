@@ -355,6 +355,9 @@ def compare(
         results.append(result_document(result.metrics, spec.name, spec.derived_from, str(log)))
         if result.interrupted:
             interrupted = True
+            skipped = [s.name for s in specs[len(results) :]]
+            if skipped:
+                err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
             break
     add_reductions(results)
     written = [] if plots is None else _compare_plots(logs, file, len(scenario.aircraft), plots)

@@ -91,11 +91,15 @@ def sweep_command(
             )
     if derive_controller(base.scenario, controller) is None:
         known = [c.name for c in base.scenario.controllers]
+        lone = len(base.scenario.bilevel_controllers()) == 1
+        guess = did_you_mean(controller, known + (list(DERIVABLE) if lone else []))
         raise _fail(
             err,
-            f"the file has no controller '{controller}' (defined: "
-            f"{', '.join(known)}; derivable from a lone bi-level one: "
-            f"{', '.join(DERIVABLE)})",
+            f"the file has no controller '{controller}'"
+            + (f"; did you mean '{guess}'?" if guess else "")
+            + f" (defined: {', '.join(known)}"
+            + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
+            + ")",
         )
     # Every point is checked before any runs: a bad value is reported at once, with its place.
     bad = False

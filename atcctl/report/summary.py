@@ -1,4 +1,4 @@
-"""The summary of a run as data (the ``--json`` shape) and as rich tables.
+"""The summary of a run as rich tables (the data is ``atcctl.sim.results``).
 
 ``run`` and ``report`` both go through ``result_document``, so a summary rebuilt from a log is
 the same as the one printed when the run ended.
@@ -13,40 +13,9 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
+from atcctl.sim.results import add_reductions, reduction, result_document
 
-def result_document(
-    metrics: Mapping[str, Any], controller: str, derived_from: str | None, log: str | None
-) -> dict[str, Any]:
-    """One entry of ``results`` in the JSON output (see the README)."""
-    return {
-        "controller": controller,
-        "derived": derived_from is not None,
-        "derived_from": derived_from,
-        "log": log,
-        "interrupted": bool(metrics.get("interrupted", False)),
-        "simulated_s": metrics["simulated_s"],
-        "max_intrusion_m": metrics["max_intrusion_m"],
-        "intrusions": metrics["intrusions"],
-        "min_separation_m": metrics["min_separation_m"],
-        "los_events": metrics["los_events"],
-        "aircraft": metrics["aircraft"],
-        "compute": metrics["compute"],
-        "reduction_vs_sl_ac": None,
-    }
-
-
-def reduction(t_sl_ac: float, t_x: float) -> float | None:
-    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC."""
-    return (t_sl_ac - t_x) / t_sl_ac if t_sl_ac > 0 else None
-
-
-def add_reductions(results: list[dict[str, Any]]) -> None:
-    """Eq. 29 for every controller, when SL-AC ran."""
-    base = next((r for r in results if r["controller"] == "sl-ac"), None)
-    if base is None:
-        return
-    for r in results:
-        r["reduction_vs_sl_ac"] = reduction(base["compute"]["total_s"], r["compute"]["total_s"])
+__all__ = ["add_reductions", "compare_table", "reduction", "result_document", "run_summary"]
 
 
 def _km(m: float | None) -> str:
@@ -92,6 +61,8 @@ def run_summary(doc: Mapping[str, Any], title: str) -> RenderableType:
             f"  {ev['pair'][0]}–{ev['pair'][1]} {ev['start_s']:.0f}–{ev['end_s']:.0f} s",
             f"min {_km(ev['min_m'])}",
         )
+    if len(doc["los_events"]) > 10:
+        safety.add_row(f"  … {len(doc['los_events']) - 10} more (--json lists them all)", "")
     compute = Table(title="compute per layer", title_justify="left")
     for col in (
         "layer",
@@ -144,6 +115,7 @@ def compare_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
     def row(label: str, values: Sequence[str]) -> None:
         table.add_row(label, *values)
 
+    row("ran", ["interrupted" if r["interrupted"] else "to the end" for r in results])
     row("largest intrusion", [_km(r["max_intrusion_m"]) for r in results])
     row("smallest separation", [_km(r["min_separation_m"]) for r in results])
     row("loss-of-separation intervals", [str(len(r["los_events"])) for r in results])

@@ -17,7 +17,7 @@ from typing import Any
 from atcctl.check import check_source
 from atcctl.lang.compile import Override
 from atcctl.model.resolve import derive_controller
-from atcctl.report.summary import reduction, result_document
+from atcctl.sim.results import reduction, result_document
 from atcctl.sim.run import run
 
 REFERENCE = "sl-ac"
