@@ -17,7 +17,7 @@ from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.lang.source import read_source
 from atcctl.model.resolve import DERIVABLE, derive_controller
 from atcctl.report.render import render
-from atcctl.sim.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
+from atcctl.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 

@@ -35,7 +35,7 @@ from atcctl.report import plot
 from atcctl.report.summary import add_reductions, result_document
 from atcctl.report.sweep_plot import sweep_plot
 from atcctl.sim.run import run
-from atcctl.sim.sweep import parse_axis, sweep
+from atcctl.sweep import parse_axis, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

@@ -9,7 +9,7 @@ from typing import Any
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-from atcctl.sim.sweep import SweepResult
+from atcctl.sweep import SweepResult
 
 
 def _number(text: str) -> float | None:

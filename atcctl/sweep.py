@@ -1,6 +1,9 @@
 """A parameter sweep: one controller over a grid of ``--set NAME.KEY=V1,V2,…`` values, each point
 in its own process, with SL-AC's compute as the reference of eq. 29.
 
+Like ``atcctl.check``, this sits above the layers it joins: each point is compiled and linted
+(``lang``, ``lint``) and then run (``sim``).
+
 The points are independent runs of the same file with some settings replaced (``Override``), so
 the grid can run in parallel; results come back in grid order whatever order they finish in.
 """

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from atcctl.cli import app
 from atcctl.lang.compile import Override, compile_source
 from atcctl.model.scenario import BiLevel
-from atcctl.sim.sweep import SweepError, grid, parse_axis, split_values, sweep
+from atcctl.sweep import SweepError, grid, parse_axis, split_values, sweep
 from tests.conftest import EXAMPLES
 
 SCENARIO4 = (EXAMPLES / "scenario4_compute.atc").read_text()
