@@ -29,6 +29,7 @@ import numpy as np
 
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
+from atcctl.lint.common import intrusion_bound
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import Scenario
 from atcctl.report import plot
@@ -44,11 +45,6 @@ PAGE = EXAMPLES / "RESULTS.md"
 DEG = math.pi / 180
 NOISE = 0.2  # run-to-run spread of a run's total compute on this shared machine (measured)
 SWEEP_REPEATS = 3
-
-
-def eq28(radius_m: float, speed: float, period_s: float) -> float:
-    half = speed * period_s / 2
-    return radius_m if half >= radius_m else radius_m - math.sqrt(radius_m**2 - half**2)
 
 
 @dataclass
@@ -214,7 +210,10 @@ def images(names: Sequence[str]) -> list[str]:
 def scenario1() -> Section:
     cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
     case = run_case("scenario1_static", cs)
-    bound_60, bound_240 = eq28(50e3, 250, 60) / 1000, eq28(50e3, 250, 240) / 1000
+    bound_60, bound_240 = (
+        intrusion_bound(50e3, 250, 60) / 1000,
+        intrusion_bound(50e3, 250, 240) / 1000,
+    )
     rc = case.intrusion_km("sl-rc")
     holds_rc = bound_60 < rc <= bound_240
     holds_fine = case.intrusion_km("blc") <= bound_60 and case.intrusion_km("sl-ac") <= bound_60
@@ -425,7 +424,7 @@ def scenario5() -> Section:
 def scenario6() -> Section:
     cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
     case = run_case("scenario6_four_aircraft", cs)
-    bound = eq28(25e3, 200, 30) / 1000
+    bound = intrusion_bound(25e3, 200, 30) / 1000
     holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound for c in ("blc", "sl-ac"))
     lines = [
         *compute_table(case, cs),

@@ -18,6 +18,7 @@ from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
 from atcctl.control.qp import DEFAULT_BACKEND
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
 from atcctl.model import dynamics
+from atcctl.model.arrays import destinations, forbidden_areas
 from atcctl.model.scenario import (
     BiLevel,
     Controller,
@@ -111,10 +112,7 @@ class LayerSolver:
     memory: dict[int, _Memory] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.centers = np.array(
-            [[a.center.x, a.center.y] for a in self.scenario.forbidden], dtype=float
-        ).reshape(-1, 2)
-        self.radii = np.array([a.radius_m for a in self.scenario.forbidden], dtype=float)
+        self.centers, self.radii = forbidden_areas(self.scenario)
         self.options = _options(self.layer)
 
     def ocp(
@@ -213,7 +211,7 @@ class SingleLevelController:
 
     def __post_init__(self) -> None:
         self.solver = LayerSolver(self.spec.layer, self.scenario)
-        self.destinations = _destinations(self.scenario)
+        self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
         return [ControllerEvent(self.spec.layer.period_ms, "local", self.on_solve)]
@@ -251,7 +249,7 @@ class BiLevelController:
     def __post_init__(self) -> None:
         self.global_solver = LayerSolver(self.spec.global_layer, self.scenario)
         self.local_solver = LayerSolver(self.spec.local_layer, self.scenario)
-        self.destinations = _destinations(self.scenario)
+        self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
         sp = self.spec
@@ -389,12 +387,6 @@ class BiLevelController:
             np.array(centers).reshape(-1, 2),
             np.full(len(rows), sp.radius_m),
         )
-
-
-def _destinations(scenario: Scenario) -> Array:
-    return np.array(
-        [[a.destination.x, a.destination.y] for a in scenario.aircraft], dtype=float
-    ).reshape(len(scenario.aircraft), 2)
 
 
 def build_controller(

@@ -9,16 +9,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.model import dynamics
+from atcctl.model.arrays import destinations, initial_states
 from atcctl.model.scenario import Scenario
 
 Array = NDArray[np.float64]
-
-
-def initial_states(scenario: Scenario) -> Array:
-    return np.array(
-        [[a.position.x, a.position.y, a.speed_mps, a.heading_rad] for a in scenario.aircraft],
-        dtype=float,
-    ).reshape(len(scenario.aircraft), 4)
 
 
 @dataclass
@@ -37,9 +31,7 @@ class Plant:
         self.inputs = np.zeros((n, 2))
         self.active = np.ones(n, dtype=bool)
         self.arrival_ms = [None] * n
-        self.destinations = np.array(
-            [[a.destination.x, a.destination.y] for a in self.scenario.aircraft], dtype=float
-        ).reshape(n, 2)
+        self.destinations = destinations(self.scenario)
 
     @property
     def names(self) -> list[str]:
