@@ -14,11 +14,19 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from atcctl import __version__
 from atcctl.check import FileReport, all_codes, check_file
+from atcctl.cli_common import (
+    EXIT_ERRORS,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    consoles,
+    no_such_controller,
+)
 from atcctl.cli_sweep import sweep_command
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import Override, compile_source
-from atcctl.model.resolve import DERIVABLE, derive_controller
+from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
 from atcctl.report.summary import add_reductions, compare_table, result_document, run_summary
@@ -26,9 +34,6 @@ from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
 from atcctl.sim.run import RunResult, run
 
-EXIT_OK = 0
-EXIT_ERRORS = 1
-EXIT_USAGE = 2
 MAX_RENDERED = 100  # diagnostics drawn per file; a garbage file must not print megabytes
 
 app = typer.Typer(
@@ -162,13 +167,6 @@ def lint(
 # --- run, compare, report -------------------------------------------------------------------
 
 
-def _consoles() -> tuple[Console, Console]:
-    out = Console(highlight=False)
-    if not out.is_terminal:
-        out = Console(highlight=False, width=132)  # tables stay readable in files and pipes
-    return out, Console(stderr=True, highlight=False, soft_wrap=True)
-
-
 def _load(path: Path, err: Console) -> Scenario:
     """The compiled scenario, or the file's diagnostics and exit 1 (2 when unreadable)."""
     try:
@@ -199,19 +197,7 @@ def _controller(scenario: Scenario, name: str | None, err: Console) -> Controlle
         return found
     spec = derive_controller(scenario, name)
     if spec is None:
-        known = [c.name for c in scenario.controllers]
-        guess = did_you_mean(name, known + list(DERIVABLE))
-        err.print(
-            f"error: the file has no controller '{name}'"
-            + (f"; did you mean '{guess}'?" if guess else "")
-            + f" (defined: {', '.join(known)}"
-            + (
-                "; derivable: " + ", ".join(DERIVABLE)
-                if len(scenario.bilevel_controllers()) == 1
-                else ""
-            )
-            + ")"
-        )
+        err.print(f"error: {no_such_controller(scenario, name)}")
         raise typer.Exit(EXIT_USAGE)
     return spec
 
@@ -294,7 +280,7 @@ def run_command(
 
     Ctrl-C stops the run cleanly: the summary of what ran and a valid, finished log.
     """
-    stdout, err = _consoles()
+    stdout, err = consoles()
     scenario = _load(file, err)
     spec = _controller(scenario, controller, err)
     log = out or _default_log(Path("runs"), file, spec.name)
@@ -307,7 +293,7 @@ def run_command(
         )
     else:
         stdout.print(run_summary(doc, scenario.title or file.name))
-    raise typer.Exit(130 if result.interrupted else EXIT_OK)
+    raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_OK)
 
 
 @app.command()
@@ -332,7 +318,7 @@ def compare(
 ) -> None:
     """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
     against SL-AC when SL-AC is among them). One MCAP log per controller."""
-    stdout, err = _consoles()
+    stdout, err = consoles()
     scenario = _load(file, err)
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     if not names:
@@ -372,7 +358,7 @@ def compare(
             stdout.print(f"[dim]{r['controller']}: {r['log']}[/dim]")
         for p in written:
             stdout.print(f"plot: {p}")
-    raise typer.Exit(130 if interrupted else EXIT_OK)
+    raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
 
 
 def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Path) -> list[Path]:
@@ -424,7 +410,7 @@ def report(
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
 ) -> None:
     """The summary of a run, rebuilt from its log alone."""
-    stdout, err = _consoles()
+    stdout, err = consoles()
     logged = _read(log, err)
     overrides = [Override(o["name"], tuple(o["keys"]), o["value"]) for o in logged.overrides]
     compiled = compile_source(logged.source, logged.path, overrides)
@@ -461,7 +447,7 @@ def plot_command(
     """
     from atcctl.report.plot import check_output, plot
 
-    stdout, err = _consoles()
+    stdout, err = consoles()
     try:
         check_output(out)
     except ValueError as e:

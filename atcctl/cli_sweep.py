@@ -13,13 +13,19 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from atcctl.check import check_source
+from atcctl.cli_common import (
+    EXIT_ERRORS,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    consoles,
+    no_such_controller,
+)
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.lang.source import read_source
-from atcctl.model.resolve import DERIVABLE, derive_controller
+from atcctl.model.resolve import derive_controller
 from atcctl.report.render import render
 from atcctl.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
-
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
 
 def _fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
@@ -49,10 +55,7 @@ def sweep_command(
 ) -> None:
     """Run one controller over a grid of settings, each point in its own process, and tabulate
     every point's metrics and compute against SL-AC's (eq. 29)."""
-    stdout = Console(highlight=False)
-    if not stdout.is_terminal:
-        stdout = Console(highlight=False, width=160)
-    err = Console(stderr=True, highlight=False, soft_wrap=True)
+    stdout, err = consoles(width=160)  # a sweep's table has a column per layer
     try:
         source, problems = read_source(file)
     except OSError as e:
@@ -90,17 +93,7 @@ def sweep_command(
                 + (f"; did you mean '{guess}'?" if guess else ""),
             )
     if derive_controller(base.scenario, controller) is None:
-        known = [c.name for c in base.scenario.controllers]
-        lone = len(base.scenario.bilevel_controllers()) == 1
-        guess = did_you_mean(controller, known + (list(DERIVABLE) if lone else []))
-        raise _fail(
-            err,
-            f"the file has no controller '{controller}'"
-            + (f"; did you mean '{guess}'?" if guess else "")
-            + f" (defined: {', '.join(known)}"
-            + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
-            + ")",
-        )
+        raise _fail(err, no_such_controller(base.scenario, controller))
     # Every point is checked before any runs: a bad value is reported at once, with its place.
     bad = False
     for point in grid(axes):
@@ -155,7 +148,7 @@ def sweep_command(
         target = plots / f"{file.stem}.sweep.png"
         sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
         err.print(f"plot: {target}")
-    raise typer.Exit(130 if result.interrupted else EXIT_ERRORS if failed else EXIT_OK)
+    raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_ERRORS if failed else EXIT_OK)
 
 
 def _document(file: Path, title: str, controller: str, result: SweepResult) -> dict[str, Any]:

@@ -1,0 +1,36 @@
+"""What the command-line modules (atcctl.cli, atcctl.cli_sweep) share: exit codes, consoles and
+the message for a controller the file does not have."""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+from atcctl.diagnostics import did_you_mean
+from atcctl.model.resolve import DERIVABLE
+from atcctl.model.scenario import Scenario
+
+EXIT_OK = 0
+EXIT_ERRORS = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # as a shell reports a command ended by SIGINT
+
+
+def consoles(width: int = 132) -> tuple[Console, Console]:
+    """stdout and stderr; in files and pipes stdout is ``width`` wide, so tables stay readable."""
+    out = Console(highlight=False)
+    if not out.is_terminal:
+        out = Console(highlight=False, width=width)
+    return out, Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+def no_such_controller(scenario: Scenario, name: str) -> str:
+    known = [c.name for c in scenario.controllers]
+    lone = len(scenario.bilevel_controllers()) == 1
+    guess = did_you_mean(name, known + (list(DERIVABLE) if lone else []))
+    return (
+        f"the file has no controller '{name}'"
+        + (f"; did you mean '{guess}'?" if guess else "")
+        + f" (defined: {', '.join(known)}"
+        + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
+        + ")"
+    )
