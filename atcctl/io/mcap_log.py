@@ -28,9 +28,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import partial
 from pathlib import Path
 from types import MappingProxyType, TracebackType
 from typing import IO, Any, Final
@@ -42,7 +43,7 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 from numpy.typing import NDArray
 
 from atcctl import __version__
-from atcctl.model.scenario import BiLevel, Scenario
+from atcctl.model.scenario import Aircraft, BiLevel, ForbiddenArea, Scenario
 
 __all__ = [
     "CHUNK_SIZE",
@@ -144,8 +145,17 @@ def _jsonable(value: Any) -> Any:
     )
 
 
+# What json.dumps(allow_nan=False, ensure_ascii=False, separators=(",", ":")) builds on each
+# call; made once, as it is stateless.
+_ENCODER: Final = json.JSONEncoder(allow_nan=False, ensure_ascii=False, separators=(",", ":"))
+
+
+def _json_text(value: Any) -> str:
+    return _ENCODER.encode(value)
+
+
 def _encode(document: Mapping[str, Any]) -> bytes:
-    return json.dumps(document, allow_nan=False, ensure_ascii=False, separators=(",", ":")).encode()
+    return _json_text(document).encode()
 
 
 # --------------------------------------------------------------------------------------------
@@ -573,17 +583,60 @@ def _finite_points(xy: FloatArray) -> list[tuple[float, float]]:
     return [(float(x), float(y)) for x, y in xy[keep]]
 
 
+def _entity_rest(entity_id: str, **primitives: list[dict[str, Any]]) -> str:
+    """The JSON text of an entity without its timestamp (an object), for :func:`_stamped`."""
+    entity = _entity(0, entity_id, **primitives)
+    del entity["timestamp"]
+    return _json_text(entity)
+
+
+def _stamped(stamp: str, rest: str) -> str:
+    """An entity's JSON text from that of its timestamp and that of its other fields: the
+    timestamp is the entity's first field."""
+    return '{"timestamp":' + stamp + "," + rest[1:]
+
+
+_NO_POINTS: Final = '"points":[]'
+
+
+def _with_points(rest: str, points: Sequence[str]) -> str:
+    """``rest``, the JSON text of an entity with one line that has no points, with ``points`` (the
+    JSON texts of the line's points) in that line."""
+    head, marker, tail = rest.partition(_NO_POINTS)
+    if not marker:
+        raise ValueError("the entity has no line without points")
+    return head + '"points":[' + ",".join(points) + "]" + tail
+
+
+Primitives = dict[str, list[dict[str, Any]]]
+
+
+def _plan(role: str, xy: FloatArray) -> Primitives | None:
+    points = _finite_points(xy)
+    if len(points) < 2:
+        return None
+    color = _rgba(_ROLE_COLORS.get(role, _ROLE_COLORS["single"]))
+    return {"lines": [_line(points, color)]}
+
+
 @dataclass
 class _Scene:
-    """What the picture shows: the latest of everything, and the aircraft's trails."""
+    """What the picture shows: the latest of everything, and the aircraft's trails.
+
+    A scene update is written whole, but most of its entities do not change from one update to
+    the next (the areas, the destinations, a plan until the next solve): their JSON text is kept
+    and only re-stamped, so that an update costs about what the aircraft and the trails add."""
 
     scenario: Scenario
     colors: dict[str, tuple[float, float, float]]
     present: dict[str, FloatArray] = field(default_factory=dict)  # name → state (4,)
-    trails: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    trails: dict[str, list[str]] = field(default_factory=dict)  # name → points, as JSON (km)
     plans: dict[tuple[str, str], tuple[str, FloatArray]] = field(default_factory=dict)
     setpoints: dict[str, tuple[FloatArray, float]] = field(default_factory=dict)
     last_ms: int | None = None
+    # Entity id → (what it was drawn from, its JSON text without the timestamp, or None when it
+    # is not drawn). The source is compared by identity: plan() and setpoints() replace it.
+    _texts: dict[str, tuple[object, str | None]] = field(default_factory=dict)
 
     def color(self, name: str) -> tuple[float, float, float]:
         if name not in self.colors:
@@ -595,47 +648,72 @@ class _Scene:
             if not np.isfinite(s[:2]).all():
                 continue
             trail = self.trails.setdefault(name, [])
-            trail.append((float(s[0]), float(s[1])))
+            trail.append(_json_text(_vec(_km(float(s[0])), _km(float(s[1])))))
             if len(trail) > _TRAIL_MAX:
                 # Thin the old part and keep the newest point: the size stays bounded.
                 trail[:] = [*trail[:-1:2], trail[-1]]
 
-    def update(self, t_ms: int) -> dict[str, Any]:
-        """A self-contained SceneUpdate: Foxglove shows only the latest one after a seek."""
-        entities = []
+    def _cached(
+        self, entity_id: str, source: object, build: Callable[[], Primitives | None]
+    ) -> str | None:
+        """The JSON text (without timestamp) of the entity drawn from ``source`` by ``build``
+        (None: not drawn), built again only when the source is another object."""
+        hit = self._texts.get(entity_id)
+        if hit is None or hit[0] is not source:
+            primitives = build()
+            text = None if primitives is None else _entity_rest(entity_id, **primitives)
+            hit = self._texts[entity_id] = (source, text)
+        return hit[1]
+
+    def update_json(self, t_ms: int) -> str:
+        """A self-contained SceneUpdate, as JSON text: Foxglove shows only the latest one after a
+        seek. The text is that of the whole document encoded at once (:func:`_json_text`)."""
         settings = self.scenario.settings
+        rests: list[str | None] = []
         for area in self.scenario.forbidden:
-            c = area.center
-            disc = _disc(c.x, c.y, area.radius_m, _rgba(_FORBIDDEN_COLOR), 0.0)
-            label = self._text(c.x, c.y, area.name, (0.84, 0.15, 0.16))
-            entities.append(
-                _entity(t_ms, f"forbidden/{area.name}", cylinders=[disc], texts=[label])
+            rests.append(
+                self._cached(f"forbidden/{area.name}", area, partial(self._forbidden, area))
             )
         for ac in self.scenario.aircraft:
-            d = ac.destination
-            disc = _disc(d.x, d.y, settings.arrival_m, _rgba(self.color(ac.name), 0.25), 0.01)
-            entities.append(_entity(t_ms, f"destination/{ac.name}", cylinders=[disc]))
+            rests.append(self._cached(f"destination/{ac.name}", ac, partial(self._destination, ac)))
         for name, points in self.trails.items():
             if name in self.present and len(points) >= 2:
-                color = _rgba(self.color(name), 0.8)
-                entities.append(_entity(t_ms, f"trail/{name}", lines=[_line(points, color)]))
-        for (layer, name), (role, xy) in sorted(self.plans.items()):
-            points = _finite_points(xy)
-            if name in self.present and len(points) >= 2:
-                color = _rgba(_ROLE_COLORS.get(role, _ROLE_COLORS["single"]))
-                entities.append(_entity(t_ms, f"plan/{layer}/{name}", lines=[_line(points, color)]))
-        for name, (positions, radius) in self.setpoints.items():
-            color = _rgba(self.color(name), 0.35)
-            discs = [_disc(x, y, radius, color, 0.02) for x, y in _finite_points(positions)]
-            if name in self.present and discs:
-                entities.append(_entity(t_ms, f"setpoints/{name}", cylinders=discs))
+                color = self.color(name)
+                rest = self._cached(f"trail/{name}", color, partial(self._trail, color))
+                rests.append(None if rest is None else _with_points(rest, points))
+        for (layer, name), plan in sorted(self.plans.items()):
+            if name in self.present:
+                rests.append(self._cached(f"plan/{layer}/{name}", plan, partial(_plan, *plan)))
+        for name, setpoints in self.setpoints.items():
+            if name in self.present:
+                build = partial(self._setpoint_discs, name, *setpoints)
+                rests.append(self._cached(f"setpoints/{name}", setpoints, build))
         for name, s in self.present.items():
             if np.isfinite(s).all():
-                entities.append(self._aircraft(t_ms, name, s, settings.separation_m))
-        return {
-            "deletions": [{"timestamp": _stamp(t_ms), "type": 1, "id": ""}],
-            "entities": entities,
-        }
+                rests.append(self._aircraft(name, s, settings.separation_m))
+        stamp = _json_text(_stamp(t_ms))
+        entities = ",".join(_stamped(stamp, rest) for rest in rests if rest is not None)
+        deletions = _json_text([{"timestamp": _stamp(t_ms), "type": 1, "id": ""}])
+        return '{"deletions":' + deletions + ',"entities":[' + entities + "]}"
+
+    def _forbidden(self, area: ForbiddenArea) -> Primitives:
+        c = area.center
+        disc = _disc(c.x, c.y, area.radius_m, _rgba(_FORBIDDEN_COLOR), 0.0)
+        label = self._text(c.x, c.y, area.name, (0.84, 0.15, 0.16))
+        return {"cylinders": [disc], "texts": [label]}
+
+    def _destination(self, ac: Aircraft) -> Primitives:
+        d = ac.destination
+        color = _rgba(self.color(ac.name), 0.25)
+        return {"cylinders": [_disc(d.x, d.y, self.scenario.settings.arrival_m, color, 0.01)]}
+
+    def _trail(self, rgb: tuple[float, float, float]) -> Primitives:
+        return {"lines": [_line([], _rgba(rgb, 0.8))]}  # the points are spliced in
+
+    def _setpoint_discs(self, name: str, positions: FloatArray, radius: float) -> Primitives | None:
+        color = _rgba(self.color(name), 0.35)
+        discs = [_disc(x, y, radius, color, 0.02) for x, y in _finite_points(positions)]
+        return {"cylinders": discs} if discs else None
 
     def _text(
         self, x: float, y: float, text: str, rgb: tuple[float, float, float]
@@ -649,7 +727,8 @@ class _Scene:
             "text": text,
         }
 
-    def _aircraft(self, t_ms: int, name: str, s: FloatArray, separation_m: float) -> dict[str, Any]:
+    def _aircraft(self, name: str, s: FloatArray, separation_m: float) -> str:
+        """The aircraft's entity, as JSON text without the timestamp."""
         x, y, _, heading = (float(v) for v in s)
         rgb = self.color(name)
         arrow = {
@@ -669,8 +748,7 @@ class _Scene:
         # Two aircraft whose discs of radius δ/2 overlap have lost separation.
         half_sep = _disc(x, y, separation_m / 2, _rgba((*rgb, 0.12)), 0.03)
         label = self._text(x, y + 3 * _KM, name, rgb)
-        return _entity(
-            t_ms,
+        return _entity_rest(
             f"aircraft/{name}",
             arrows=[arrow],
             spheres=[sphere],
@@ -783,12 +861,16 @@ class LogWriter:
         self.close()
 
     def _write(self, topic: str, t_ms: int, document: Mapping[str, Any]) -> None:
+        self._write_json(topic, t_ms, _json_text(document))
+
+    def _write_json(self, topic: str, t_ms: int, text: str) -> None:
+        """Write a message given as its JSON text."""
         if self._closed:
             raise ValueError(f"the log is closed: cannot write to {topic}")
         self._last_ms = max(self._last_ms, t_ms)
         ns = t_ms * _NS_PER_MS
         self._writer.add_message(
-            channel_id=self._channels[topic], log_time=ns, publish_time=ns, data=_encode(document)
+            channel_id=self._channels[topic], log_time=ns, publish_time=ns, data=text.encode()
         )
         # The writer hands over whole chunks only: this puts each one on disk when it is done.
         self._file.flush()
@@ -910,7 +992,7 @@ class LogWriter:
     def _publish_scene(self, t_ms: int) -> None:
         self._scene.sample_trails()
         self._scene.last_ms = t_ms
-        self._write(TOPIC_SCENE, t_ms, self._scene.update(t_ms))
+        self._write_json(TOPIC_SCENE, t_ms, self._scene.update_json(t_ms))
         # A chunk boundary at every scene update bounds what a kill loses in simulated time.
         self._writer.flush()  # type: ignore[no-untyped-call]
 

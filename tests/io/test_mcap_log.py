@@ -446,6 +446,43 @@ def test_scene_shows_areas_aircraft_plans_and_setpoints(tmp_path: Path, scenario
     assert "trail/AC2" in last
 
 
+def test_scene_text_is_the_encoding_of_its_document(tmp_path: Path, scenario: Scenario) -> None:
+    """The scene is composed from cached entity texts: each message must be exactly what
+    json.dumps gives for the document it holds (over trail thinning, plans that change or are
+    not drawn, setpoints with NaN, an aircraft that leaves)."""
+    path = tmp_path / "run.mcap"
+    steps = 300  # 150 scene updates: the trails are thinned past 128 points
+    with LogWriter(path, scenario, "blc", None, LAYERS) as log:
+        for k in range(steps):
+            t = k * STEP_MS
+            names = NAMES if k < 200 else NAMES[1:]
+            n = len(names)
+            states = np.array(
+                [[1e3 * k + 17.3, -2e3 * i + 0.1 * k, 200.0, 0.01 * k] for i in range(n)]
+            )
+            if t % 30_000 == 0:
+                plan = np.full((n, 5, 4), 1234.5 + k)
+                if k % 12 == 6:  # every other plan, the last one too
+                    plan[:, 1:] = np.nan  # one finite point: the plan is not drawn
+                log.plan(t, "rough", "global", names, plan, np.zeros((n, 4, 2)), 30_000)
+                positions = np.full((n, 2, 2), 5e3 + k)
+                positions[:, 0] = np.nan
+                log.setpoints(t, names, np.array([t, t + 30_000], dtype=np.int64), positions, 2e3)
+            log.plant(t, names, states, np.zeros((n, 2)))
+    scenes = [m.data for t, _, m in messages(path) if t == "/foxglove/scene"]
+    assert len(scenes) == steps // 2 + 1
+    for data in scenes:
+        assert (
+            json.dumps(
+                json.loads(data), allow_nan=False, ensure_ascii=False, separators=(",", ":")
+            ).encode()
+            == data
+        )
+    last = {e["id"]: e for e in json.loads(scenes[-1])["entities"]}
+    assert 64 < len(last["trail/AC2"]["lines"][0]["points"]) < 128  # 150 samples, thinned once
+    assert "plan/rough/AC2" not in last  # its last plan had one finite point
+
+
 def test_arrow_points_along_the_heading(tmp_path: Path, scenario: Scenario) -> None:
     path = tmp_path / "run.mcap"
     east, north = [0.0, 0.0, 200.0, math.pi / 2], [1000.0, 2000.0, 200.0, 0.0]
