@@ -154,6 +154,7 @@ class LayerSolver:
             separation_m=self.scenario.settings.separation_m
             if layer.separation and n > 1
             else None,
+            closest_approach=layer.closest_approach,
             **extra,  # type: ignore[arg-type]
         )
 

@@ -68,6 +68,9 @@ class Ocp:
     # None: N. Near the destination a fixed-speed aircraft would otherwise circle so as to meet
     # the target exactly at the horizon's end, and never arrive (see terminal_steps_for).
     target_step: IntArray | None = None
+    # True: the separation also holds at each interval's closest point of approach on the
+    # predicted paths, not only at the samples (layer setting `closest_approach on`)
+    closest_approach: bool = False
 
     def __post_init__(self) -> None:
         n = self.x0.shape[0]
@@ -171,14 +174,44 @@ class Ocp:
             out["forbidden"] = np.maximum(0.0, self.radii - d)
         if self.separation_m is not None and self.n_aircraft > 1:
             i, j = np.triu_indices(self.n_aircraft, 1)
-            out["separation"] = np.maximum(
-                0.0, self.separation_m - np.linalg.norm(p[i] - p[j], axis=-1)
-            )
+            d = np.linalg.norm(p[i] - p[j], axis=-1)
+            if self.closest_approach:
+                d = np.minimum(d, self._closest_approaches(states, i, j))
+            out["separation"] = np.maximum(0.0, self.separation_m - d)
         if self.sp_step.size:
             q = states[self.sp_aircraft, self.sp_step, :2]
             out["setpoints"] = np.maximum(
                 0.0, np.linalg.norm(q - self.sp_center, axis=1) - self.sp_radius
             )
+        return out
+
+    def interval_inputs(self, states: Array) -> Array:
+        """The held inputs (n, N, 2) that connect a rolled-out plan's samples."""
+        return np.diff(states[:, :, 2:], axis=1) / self.period_s
+
+    def _closest_approaches(self, states: Array, i: IntArray, j: IntArray) -> Array:
+        """(pairs, N): each interval's closest approach of each pair on the predicted paths;
+        +inf where it cannot be below δ (both ends farther than δ plus the distance the pair
+        can close in half a period), and where the interval starts within δ (the sample
+        before it already counts that; at the start nothing can be helped)."""
+        assert self.separation_m is not None
+        gap = np.linalg.norm(states[i, :, :2] - states[j, :, :2], axis=-1)  # (pairs, N+1)
+        reach = (states[i, :, 2] + states[j, :, 2]).max(axis=1) * self.period_s / 2
+        near = np.minimum(gap[:, :-1], gap[:, 1:]) < self.separation_m + reach[:, None]
+        near &= gap[:, :-1] >= self.separation_m
+        out = np.full(near.shape, np.inf)
+        if near.any():
+            pair, k = np.nonzero(near)
+            held = self.interval_inputs(states)
+            _, d = closest_approach(
+                states[i[pair], k],
+                held[i[pair], k],
+                states[j[pair], k],
+                held[j[pair], k],
+                self.period_s,
+                self.method,
+            )
+            out[pair, k] = d
         return out
 
     def violation(self, states: Array) -> float:
@@ -210,6 +243,73 @@ class Ocp:
             later = np.einsum("nij,ni->nj", a[:, k], lam[:, k])
             lam[:, k - 1] += np.where((k < ends)[:, None], later, 0.0)
         return lam
+
+
+PATH_GRID = 16  # points per interval searched for the closest point, before refinement
+
+
+def _path_motion(
+    states: Array, inputs: Array, t: Array, method: Discretization
+) -> tuple[Array, Array, Array]:
+    """Predicted position, velocity and acceleration (each (..., M, 2)) at times t (..., M)
+    into each interval (states (..., 4), inputs (..., 2)): the exact arc, or for Euler the
+    straight segment its step predicts."""
+    x, y, v, phi = (states[..., None, c] for c in range(4))
+    if method is Discretization.EULER:
+        direction = np.stack([np.sin(phi), np.cos(phi)], axis=-1)
+        position = np.stack([x, y], axis=-1) + (v * t)[..., None] * direction
+        velocity = np.broadcast_to(v[..., None] * direction, position.shape)
+        return position, velocity, np.zeros_like(position)
+    alpha, beta = inputs[..., None, 0], inputs[..., None, 1]
+    position = dynamics.position_at(states[..., None, :], inputs[..., None, :], t)
+    speed, heading = v + alpha * t, phi + beta * t
+    direction = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    across = np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+    velocity = speed[..., None] * direction
+    acceleration = alpha[..., None] * direction + (speed * beta)[..., None] * across
+    return position, velocity, acceleration
+
+
+def closest_approach(
+    states: Array,
+    inputs: Array,
+    other_states: Array,
+    other_inputs: Array,
+    period_s: float,
+    method: Discretization,
+) -> tuple[Array, Array]:
+    """The time t* (...,) into each interval at which two aircraft's predicted paths come
+    closest (each from ``states`` (..., 4) under ``inputs`` (..., 2)), and that distance.
+
+    The best of a grid of PATH_GRID + 1 instants, refined by Newton's method on d/dt ‖r‖² = 0
+    (r the relative position), so that t* and the distance are smooth in the plan. t* lies in
+    [period/PATH_GRID, period]: every instant of the interval is a valid place for a
+    constraint, and t = 0 is the previous sample's own row."""
+
+    def relative(t: Array) -> tuple[Array, Array, Array]:
+        p, v, a = _path_motion(states, inputs, t, method)
+        q, w, b = _path_motion(other_states, other_inputs, t, method)
+        return p - q, v - w, a - b
+
+    lead = states.shape[:-1]
+    grid = np.broadcast_to(period_s * np.arange(PATH_GRID + 1) / PATH_GRID, (*lead, PATH_GRID + 1))
+    r, _, _ = relative(grid)
+    d2 = np.sum(r**2, axis=-1)
+    best = np.argmin(d2, axis=-1)
+    grid_t = np.maximum(period_s * best / PATH_GRID, period_s / PATH_GRID)
+    grid_d = np.sqrt(np.take_along_axis(d2, np.maximum(best, 1)[..., None], -1)[..., 0])
+    t = grid_t[..., None]
+    for _ in range(3):
+        r, v, a = relative(t)
+        slope = np.sum(r * v, axis=-1)
+        curvature = np.sum(v * v, axis=-1) + np.sum(r * a, axis=-1)
+        step = np.where(curvature > 0, slope / np.where(curvature > 0, curvature, 1.0), 0.0)
+        t = np.clip(t - step, period_s / PATH_GRID, period_s)
+    r, _, _ = relative(t)
+    d = np.linalg.norm(r, axis=-1)[..., 0]
+    # Newton went astray (a kink, a second minimum): the grid's point
+    worse = d > grid_d
+    return np.where(worse, grid_t, t[..., 0]), np.where(worse, grid_d, d)
 
 
 def terminal_steps_for(
@@ -485,7 +585,17 @@ class QpBuilder:
             + np.arange(len(terms) * n * big_n, dtype=np.int64).reshape(len(terms), n, big_n)
         )
         self.layout = Layout(du, dx, slack, nu + nx + slack.size)
-        self.rows = _prune(ocp)
+        self.rows = rows = _prune(ocp)
+        # closest-approach rows: one per pruned pair row, inside the interval before it; not in
+        # the first interval of a pair that starts within δ (nothing can help that)
+        self.cpa = np.zeros(0, dtype=np.int64)
+        if ocp.closest_approach and rows.s_i.size:
+            assert ocp.separation_m is not None
+            start_close = (rows.s_step == 1) & (
+                np.linalg.norm(ocp.x0[rows.s_i, :2] - ocp.x0[rows.s_j, :2], axis=1)
+                < ocp.separation_m
+            )
+            self.cpa = np.flatnonzero(~start_close)
         self.obj = ocp.objective_scale
         self.patterns: dict[str, _Pattern] = {}
 
@@ -571,6 +681,37 @@ class QpBuilder:
             g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
             g.add(r[:, None], lay.dx[rows.s_j, rows.s_step - 1, :2], nrm)
             rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
+            if self.cpa.size:
+                # each pair at its closest approach within the interval before the sample
+                k = self.cpa
+                i, j, interval = rows.s_i[k], rows.s_j[k], rows.s_step[k] - 1
+                t_star, _ = closest_approach(
+                    states[i, interval],
+                    inputs[i, interval],
+                    states[j, interval],
+                    inputs[j, interval],
+                    h,
+                    ocp.method,
+                )
+                pi, jxi, jui = dynamics.position_jacobians(
+                    states[i, interval], inputs[i, interval], t_star, ocp.method
+                )
+                pj, jxj, juj = dynamics.position_jacobians(
+                    states[j, interval], inputs[j, interval], t_star, ocp.method
+                )
+                hi = self._heading_at(states[i, interval], inputs[i, interval], t_star)
+                hj = self._heading_at(states[j, interval], inputs[j, interval], t_star)
+                rel_heading = np.arctan2(np.sin(hi) - np.sin(hj), np.cos(hi) - np.cos(hj))
+                moving = np.hypot(np.sin(hi) - np.sin(hj), np.cos(hi) - np.cos(hj)) > 1e-9
+                nrm, lhs = _tangent(
+                    pi - pj,
+                    np.where(moving, rel_heading, hi),
+                    np.full(k.size, ocp.separation_m),
+                )
+                r = block(k.size, True)
+                self._add_position_rows(g, r, i, interval, -nrm, jxi, jui)
+                self._add_position_rows(g, r, j, interval, nrm, jxj, juj)
+                rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
         # setpoint circles (convex): n·dp ≤ (r − ‖p̄ − s‖) / L
         if ocp.sp_step.size:
             p = states[ocp.sp_aircraft, ocp.sp_step, :2]
@@ -645,6 +786,35 @@ class QpBuilder:
             lb=lb,
             ub=ub,
         )
+
+    def _heading_at(self, start: Array, held: Array, t: Array) -> Array:
+        """The predicted heading at time t into an interval (Euler: the sample's, held)."""
+        if self.ocp.method is Discretization.EULER:
+            return start[:, 3]
+        return start[:, 3] + held[:, 1] * t
+
+    def _add_position_rows(
+        self,
+        g: _Triplets,
+        r: IntArray,
+        aircraft: IntArray,
+        interval: IntArray,
+        coefficient: Array,
+        jac_x: Array,
+        jac_u: Array,
+    ) -> None:
+        """Rows r get coefficient·(∂p/∂x · dx_k + ∂p/∂u · du_k) in the scaled variables, for a
+        position p inside interval k (k = 0 starts at the fixed x_0: no state columns)."""
+        lay = self.layout
+        row_x = np.einsum("ri,rij->rj", coefficient, jac_x) * STATE_SCALE / LENGTH_SCALE
+        later = interval >= 1
+        if later.any():
+            g.add(r[later, None], lay.dx[aircraft[later], interval[later] - 1, :], row_x[later])
+        if self.free_idx.size:
+            row_u = np.einsum("ri,rij->rj", coefficient, jac_u[:, :, self.free_idx]) * (
+                self.su / LENGTH_SCALE
+            )
+            g.add(r[:, None], lay.du[aircraft, interval, :], row_u)
 
     def _dynamics_curvature(
         self, inputs: Array, states: Array, costates: Array, p_mat: _Triplets

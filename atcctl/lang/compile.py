@@ -696,6 +696,7 @@ class _Compiler:
         turn = self.value_of(raw, "turn", "layer", owner)
         separation = self.value_of(raw, "separation", "layer", owner)
         model = self.value_of(raw, "model", "layer", owner)
+        closest = self.value_of(raw, "closest_approach", "layer", owner)
         weights = self.weights(raw.get("weights"), owner)
         sqp = self.sqp(raw.get("sqp"), owner)
         if isinstance(speed, Range) and speed.low <= 0:
@@ -738,7 +739,7 @@ class _Compiler:
             return None
         if ("horizon" in raw and horizon is None) or ("separation" in raw and separation is None):
             return None
-        if "model" in raw and model is None:
+        if ("model" in raw and model is None) or ("closest_approach" in raw and closest is None):
             return None
         return LayerDef(
             name=b.name,
@@ -752,6 +753,7 @@ class _Compiler:
             separation=separation if isinstance(separation, bool) else None,
             model=Discretization(model) if isinstance(model, str) else Discretization.EXACT,
             sqp=sqp,
+            closest_approach=closest is True,
             extends=b.extends,
             span=b.head_span,
             spans=_spans_of(raw),

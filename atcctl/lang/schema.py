@@ -90,6 +90,7 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("weights", ValueKind.BLOCK, "weights { destination 1e-4 }", block="weights"),
         Key("separation", ValueKind.BOOL, "separation on"),
         Key("model", ValueKind.CHOICE, "model exact", choices=("exact", "euler")),
+        Key("closest_approach", ValueKind.BOOL, "closest_approach on"),
         Key("sqp", ValueKind.BLOCK, "sqp { mode full  tolerance 1e-6 }", block="sqp"),
     ),
     "weights": _keys(

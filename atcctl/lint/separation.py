@@ -23,8 +23,10 @@ SEPARATION_BETWEEN_SAMPLES = CodeInfo(
         "with a longer period the constraint would need the margin of eq. 34, "
         "√((δ + 2·r_s)² + (v_max·c)²), where r_s is the setpoint radius when the layer is a "
         "bi-level controller's global layer (the local plans may use it) and 0 otherwise. "
-        "Shorten the period, or enforce separation in a faster layer (a local layer with "
-        "separation on, as in the thesis's scenario 8)."
+        "Shorten the period, enforce separation in a faster layer (a local layer with "
+        "separation on, as in the thesis's scenario 8), or set `closest_approach on` in the "
+        "layer: it then also keeps δ at each interval's closest point of approach on the "
+        "predicted paths (not a thesis setting; this warning is then not given)."
     ),
 )
 
@@ -53,7 +55,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
     for use in layer_uses(scenario):
         layer = use.layer
         v = top_speed(layer)
-        if not layer.separation or v <= 0:
+        if not layer.separation or layer.closest_approach or v <= 0:
             continue
         bound_s = delta / (2.0 * v)  # eq. 31
         if not exceeds(layer.period_s, bound_s):
@@ -69,7 +71,8 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             f"{fmt.km(needed)} constraint ({margin})",
             layer.span_of("period"),
             f"shorten the period of layer {layer.name} to at most "
-            f"{fmt.seconds_floor(bound_s)}, or enforce separation in a faster layer",
+            f"{fmt.seconds_floor(bound_s)}, enforce separation in a faster layer, or set "
+            "closest_approach on",
         )
         findings.append((found, use.controller_name))
     yield from grouped(findings)

@@ -33,6 +33,7 @@ from atcctl.model.scenario import Discretization
 __all__ = [
     "FloatArray",
     "position_at",
+    "position_jacobians",
     "rollout",
     "step",
     "step_hessian_weighted",
@@ -310,3 +311,47 @@ def position_at(
     return np.stack(
         [s[..., _X] + dq.imag + w[..., 0] * time, s[..., _Y] + dq.real + w[..., 1] * time], axis=-1
     )
+
+
+def position_jacobians(
+    states: npt.ArrayLike,
+    inputs: npt.ArrayLike,
+    t: npt.ArrayLike,
+    method: Discretization = Discretization.EXACT,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``(position, P_x, P_u)``: the predicted position (..., 2) at time ``t`` [s] into a hold
+    interval that starts at ``states`` (..., 4) under ``inputs`` (..., 2), and its exact
+    derivatives with respect to the state (..., 2, 4) and the input (..., 2, 2).
+
+    ``t`` has the leading shape (one time per interval). With ``EXACT`` the path is the
+    closed-form arc; with ``EULER`` it is the straight segment the Euler step predicts
+    (position + t·v·(sin φ, cos φ), inputs do not move it). At ``t`` = the period this is the
+    position part of `step_jacobians`.
+    """
+    times = np.asarray(t, dtype=np.float64)[..., None]
+    s, u, _, tt = _prepare(states, inputs, _NO_WIND, ("t", 1, times))
+    time = tt[..., 0]
+    v, phi = s[..., _V], s[..., _PHI]
+    alpha, beta = u[..., 0], u[..., 1]
+    lead = s.shape[:-1]
+    p_x = np.zeros((*lead, 2, 4))
+    p_u = np.zeros((*lead, 2, 2))
+    p_x[..., 0, _X] = 1.0
+    p_x[..., 1, _Y] = 1.0
+    heading = np.exp(1j * phi)
+    if method is Discretization.EULER:
+        dq = time * v * heading
+        d_dv = time * heading
+    else:
+        e = _phase_moments(beta * time, 2)
+        dq = heading * time * (v * e[..., 0] + alpha * time * e[..., 1])
+        d_dv = heading * time * e[..., 0]
+        d_dalpha = heading * time**2 * e[..., 1]
+        d_dbeta = 1j * heading * time**2 * (v * e[..., 1] + alpha * time * e[..., 2])
+        p_u[..., 0, 0], p_u[..., 1, 0] = d_dalpha.imag, d_dalpha.real
+        p_u[..., 0, 1], p_u[..., 1, 1] = d_dbeta.imag, d_dbeta.real
+    d_dphi = 1j * dq
+    p_x[..., 0, _V], p_x[..., 1, _V] = d_dv.imag, d_dv.real
+    p_x[..., 0, _PHI], p_x[..., 1, _PHI] = d_dphi.imag, d_dphi.real
+    position = np.stack([s[..., _X] + dq.imag, s[..., _Y] + dq.real], axis=-1)
+    return position, p_x, p_u

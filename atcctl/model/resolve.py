@@ -52,6 +52,7 @@ def resolve_layer(
         separation=separation,
         model=defn.model,
         sqp=defn.sqp,
+        closest_approach=defn.closest_approach,
         definition=defn,
     )
 

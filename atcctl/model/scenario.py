@@ -144,6 +144,8 @@ class LayerDef:
     separation: bool | None = None  # None: the role's default
     model: Discretization = Discretization.EXACT
     sqp: SqpSettings = SqpSettings()
+    # separation also at each interval's closest point of approach on the predicted paths
+    closest_approach: bool = False
     extends: str | None = None
     span: Span | None = field(default=None, compare=False)
     spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
@@ -168,6 +170,7 @@ class Layer:
     separation: bool
     model: Discretization
     sqp: SqpSettings
+    closest_approach: bool
     definition: LayerDef = field(compare=False, repr=False)
 
     @property

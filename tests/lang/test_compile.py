@@ -318,3 +318,17 @@ def test_extend_gets_a_did_you_mean() -> None:
     result = compile_source(AC + "layer d extend g { period 1 s }\n", "t.atc")
     (d,) = [d for d in result.diagnostics if d.code == "E005"]
     assert d.hint == "did you mean 'extends'?"
+
+
+def test_closest_approach_is_off_unless_set_and_inherited_through_extends() -> None:
+    scenario = from_text(
+        "aircraft A { position (0, 0) km  heading 90 deg  speed 200 m/s"
+        "  destination (100, 0) km }\n"
+        "layer a { period 10 s  horizon 4  speed 200 m/s  turn ±0.5 deg/s }\n"
+        "layer b extends a { closest_approach on }\n"
+        "layer c extends b { period 20 s }\n"
+        "layer d extends c { closest_approach off }\n"
+        "controller x { layer a }\n"
+    )
+    flags = {layer.name: layer.closest_approach for layer in scenario.layers}
+    assert flags == {"a": False, "b": True, "c": True, "d": False}

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 from atcctl.diagnostics import Severity
 from atcctl.lint.separation import check_local_separation, check_separation_sampling
 from tests.lint.conftest import Builder, layer_def
@@ -19,8 +21,8 @@ def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
     # Shared by blc and blc-sep with the same setpoint radius: one diagnostic.
     assert found.notes == ("in controllers blc, blc-sep",)
     assert found.hint == (
-        "shorten the period of layer rough to at most 23.1 s, or enforce separation in a "
-        "faster layer"
+        "shorten the period of layer rough to at most 23.1 s, enforce separation in a "
+        "faster layer, or set closest_approach on"
     )
     assert found.span == layer_def(scenario, "rough").spans["period"]
 
@@ -31,6 +33,13 @@ def test_single_level_margin_has_no_setpoint_radius(build: Builder) -> None:
     [found] = check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
     # √(9.26² + 6²) = 11.03 km.
     assert found.message.endswith("holding 9.26 km would need a 11.0 km constraint (eq. 34)")
+
+
+def test_closest_approach_holds_separation_between_samples(build: Builder) -> None:
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = dataclasses.replace(build.layer("rough", 30, 8), closest_approach=True)
+    scenario = build.scenario(ac, [], [build.single("sl", rough, 2)])
+    assert not list(check_separation_sampling(scenario))
 
 
 def test_separation_sampled_fast_enough(build: Builder) -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
+from atcctl.model import dynamics
 from atcctl.model.dynamics import (
     position_at,
     rollout,
@@ -319,3 +320,44 @@ def test_bad_shapes_are_rejected_with_the_shape_found() -> None:
         step(np.zeros(4), np.zeros(3), 1.0)
     with pytest.raises(ValueError, match="hold period"):
         step(np.zeros(4), np.zeros(2), -1.0)
+
+
+@pytest.mark.parametrize("method", [Discretization.EXACT, Discretization.EULER])
+def test_position_jacobians_match_finite_differences_and_the_step(method: Discretization) -> None:
+    rng = np.random.default_rng(3)
+    s = np.column_stack(
+        [
+            rng.normal(size=6) * 1e4,
+            rng.normal(size=6) * 1e4,
+            200 + rng.normal(size=6),
+            rng.normal(size=6),
+        ]
+    )
+    u = np.column_stack([rng.normal(size=6) * 0.1, rng.normal(size=6) * 0.005])
+    t = rng.uniform(0.0, 60.0, size=6)
+    p, p_x, p_u = dynamics.position_jacobians(s, u, t, method)
+    if method is Discretization.EXACT:
+        np.testing.assert_allclose(p, dynamics.position_at(s, u, t), rtol=0, atol=1e-9)
+    for i, eps in enumerate((1e-3, 1e-3, 1e-5, 1e-8)):
+        e = np.zeros(4)
+        e[i] = eps
+        fd = (
+            dynamics.position_jacobians(s + e, u, t, method)[0]
+            - dynamics.position_jacobians(s - e, u, t, method)[0]
+        ) / (2 * eps)
+        np.testing.assert_allclose(p_x[..., i], fd, rtol=1e-6, atol=1e-6)
+    for i, eps in enumerate((1e-6, 1e-9)):
+        e = np.zeros(2)
+        e[i] = eps
+        fd = (
+            dynamics.position_jacobians(s, u + e, t, method)[0]
+            - dynamics.position_jacobians(s, u - e, t, method)[0]
+        ) / (2 * eps)
+        np.testing.assert_allclose(p_u[..., i], fd, rtol=1e-5, atol=1e-3)
+    # at the end of the period: the position rows of step_jacobians
+    h = 45.0
+    p, p_x, p_u = dynamics.position_jacobians(s, u, np.full(6, h), method)
+    nxt, a, b = dynamics.step_jacobians(s, u, h, method)
+    np.testing.assert_array_equal(p, nxt[:, :2])
+    np.testing.assert_allclose(p_x, a[:, :2], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(p_u, b[:, :2], rtol=1e-12, atol=1e-9)

@@ -1,0 +1,102 @@
+"""ocp.py's closest point of approach between samples (the layer setting `closest_approach on`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from atcctl.control import sqp
+from atcctl.control.ocp import Ocp, closest_approach
+from atcctl.model import dynamics
+from atcctl.model.scenario import Discretization
+from tests.control.conftest import make_ocp
+
+KM = 1000.0
+EAST, WEST = math.pi / 2, -math.pi / 2
+DELTA = 9260.0
+
+
+def dense_min(a: np.ndarray, ua: np.ndarray, b: np.ndarray, ub: np.ndarray, h: float) -> float:
+    """The closest approach of two exact arcs over [0, h], by brute force."""
+    t = np.linspace(0.0, h, 20001)
+    pa = dynamics.position_at(a[None, :], ua[None, :], t)
+    pb = dynamics.position_at(b[None, :], ub[None, :], t)
+    return float(np.min(np.linalg.norm(pa - pb, axis=-1)))
+
+
+def test_closest_approach_matches_brute_force() -> None:
+    rng = np.random.default_rng(7)
+    h = 30.0
+    for _ in range(40):
+        a = np.array([0.0, 0.0, 200.0, rng.uniform(-np.pi, np.pi)])
+        b = np.array([*rng.uniform(-8 * KM, 8 * KM, 2), 200.0, rng.uniform(-np.pi, np.pi)])
+        ua = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.5, 0.5) * math.pi / 180])
+        ub = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.5, 0.5) * math.pi / 180])
+        t_star, d = closest_approach(a, ua, b, ub, h, Discretization.EXACT)
+        expected = dense_min(a, ua, b, ub, h)
+        if t_star > h / 16 + 1e-9:  # below h/16 the point is the previous sample's
+            assert d == pytest.approx(expected, abs=1e-3)
+        assert h / 16 - 1e-12 <= t_star <= h
+        at_t = dynamics.position_at(a, ua, t_star) - dynamics.position_at(b, ub, t_star)
+        assert float(np.linalg.norm(at_t)) == pytest.approx(float(d), abs=1e-9)
+
+
+def test_closest_approach_of_euler_segments_is_the_segment_distance() -> None:
+    # two straight segments crossing at right angles: the closest approach is known exactly
+    a = np.array([0.0, -3 * KM, 200.0, 0.0])  # north from (0, -3 km)
+    b = np.array([-3 * KM, 1 * KM, 200.0, EAST])  # east from (-3 km, 1 km)
+    t_star, d = closest_approach(a, np.zeros(2), b, np.zeros(2), 30.0, Discretization.EULER)
+    # relative position r(t) = (3 km − 200 t, −4 km + 200 t): closest at t = 17.5 s, 0.5·√2 km
+    assert float(t_star) == pytest.approx(17.5, abs=1e-9)
+    assert float(d) == pytest.approx(0.5 * math.sqrt(2) * KM, abs=1e-6)
+
+
+def crossing_pair(closest: bool) -> Ocp:
+    """Two aircraft crossing at right angles with a 30 s period: 30 s at 200 m/s is more than
+    eq. 31's δ/(2v) = 23 s, so separation held at the samples can be lost between them."""
+    ocp = make_ocp(
+        [[0, -60 * KM, 200, 0.0], [-60 * KM, 0, 200, EAST]],
+        [[0, 200 * KM], [200 * KM, 0]],
+        horizon=12,
+        period_s=30.0,
+        separation_m=DELTA,
+    )
+    return dataclasses.replace(ocp, closest_approach=closest)
+
+
+def plan_closest_approach(ocp: Ocp, result: sqp.SqpResult) -> float:
+    states = result.states
+    return min(
+        dense_min(states[0, k], result.inputs[0, k], states[1, k], result.inputs[1, k], 30.0)
+        for k in range(ocp.horizon)
+    )
+
+
+def test_samples_only_plan_dips_below_separation_between_samples() -> None:
+    ocp = crossing_pair(closest=False)
+    result = sqp.solve(ocp)
+    assert result.ok and result.violation <= sqp.FEASIBLE_M
+    samples = np.linalg.norm(result.states[0, :, :2] - result.states[1, :, :2], axis=-1)
+    assert samples.min() >= DELTA - 1e-3
+    assert plan_closest_approach(ocp, result) < DELTA - 100.0
+
+
+def test_closest_approach_plan_keeps_separation_between_samples() -> None:
+    ocp = crossing_pair(closest=True)
+    result = sqp.solve(ocp)
+    # like the samples-only solve, it ends on merit stagnation (linear convergence while the
+    # pair's rows are active), feasible
+    assert result.ok and result.violation <= sqp.FEASIBLE_M
+    assert plan_closest_approach(ocp, result) >= DELTA - 1e-2
+    # the same plan checked by the OCP's own violation
+    assert ocp.violation(result.states) <= sqp.FEASIBLE_M
+
+
+def test_closest_approach_changes_nothing_for_one_aircraft() -> None:
+    ocp = make_ocp([0, 0, 200, EAST], [300 * KM, 0], horizon=8)
+    a = sqp.solve(ocp)
+    b = sqp.solve(dataclasses.replace(ocp, closest_approach=True))
+    assert np.array_equal(a.inputs, b.inputs)
