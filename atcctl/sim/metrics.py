@@ -112,11 +112,21 @@ def _dense(path: PlantPath, j: int) -> tuple[Array, Array]:
     return times, pts
 
 
-def intrusions(path: PlantPath, scenario: Scenario) -> list[Interval]:
-    """Every interval an aircraft spends inside a forbidden area, with its deepest intrusion."""
+Dense = Sequence[tuple[Array, Array]]  # _dense of every aircraft, in order
+
+
+def _all_dense(path: PlantPath) -> Dense:
+    return [_dense(path, j) for j in range(len(path.names))]
+
+
+def intrusions(path: PlantPath, scenario: Scenario, dense: Dense | None = None) -> list[Interval]:
+    """Every interval an aircraft spends inside a forbidden area, with its deepest intrusion.
+    ``dense``: the aircraft's continuous paths, if already computed (:func:`_all_dense`)."""
+    if dense is None:
+        dense = _all_dense(path)
     out: list[Interval] = []
     for j, name in enumerate(path.names):
-        times, pts = _dense(path, j)
+        times, pts = dense[j]
         if times.size == 0:
             continue
         for area in scenario.forbidden:
@@ -126,13 +136,16 @@ def intrusions(path: PlantPath, scenario: Scenario) -> list[Interval]:
     return sorted(out, key=lambda i: (i.start_s, i.subject))
 
 
-def separation_losses(path: PlantPath, minimum_m: float) -> tuple[float | None, list[Interval]]:
+def separation_losses(
+    path: PlantPath, minimum_m: float, dense: Dense | None = None
+) -> tuple[float | None, list[Interval]]:
     """The smallest distance over every pair on the continuous paths (None for one aircraft) and
-    every interval in which a pair is closer than the minimum."""
+    every interval in which a pair is closer than the minimum. ``dense`` as for intrusions."""
     n = len(path.names)
     if n < 2:
         return None, []
-    dense = [_dense(path, j) for j in range(n)]
+    if dense is None:
+        dense = _all_dense(path)
     smallest = np.inf
     losses: list[Interval] = []
     for i in range(n):
@@ -226,8 +239,9 @@ def run_metrics(
     layers: Sequence[Mapping[str, Any]],
 ) -> dict[str, Any]:
     """Everything `run` reports, as one JSON-able document."""
-    inside = intrusions(path, scenario)
-    smallest, losses = separation_losses(path, scenario.settings.separation_m)
+    dense = _all_dense(path)  # the expensive part, shared
+    inside = intrusions(path, scenario, dense)
+    smallest, losses = separation_losses(path, scenario.settings.separation_m, dense)
     return {
         "simulated_s": float(path.times_ms[-1] / 1000.0) if path.times_ms.size else 0.0,
         "max_intrusion_m": max((i.extreme_m for i in inside), default=0.0),
