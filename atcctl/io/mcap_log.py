@@ -109,6 +109,8 @@ class LogError(Exception):
 def _json_array(values: NDArray[Any]) -> Any:
     """A float array as nested lists, with non-finite entries as None."""
     a = np.asarray(values, dtype=np.float64)
+    if np.isfinite(a).all():
+        return a.tolist()  # the same Python floats, without the object array
     out = a.astype(object)
     out[~np.isfinite(a)] = None
     return out.tolist()
