@@ -3,6 +3,7 @@ since the last local (or single-level) solve. It is the ground truth of every me
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,12 +51,14 @@ class Plant:
 
     def check_arrivals(self, t_ms: int) -> list[int]:
         """Aircraft within the arrival radius of their destination leave; returns them."""
-        idx = self.active_indices()
         gone: list[int] = []
-        if idx.size:
-            d = np.linalg.norm(self.states[idx, :2] - self.destinations[idx], axis=1)
-            for i in idx[d <= self.scenario.settings.arrival_m]:
+        arrival_m = self.scenario.settings.arrival_m
+        for i in self.active_indices().tolist():
+            # In Python floats, as np.linalg.norm computes it: √(dx² + dy²), correctly rounded.
+            dx = float(self.states[i, 0] - self.destinations[i, 0])
+            dy = float(self.states[i, 1] - self.destinations[i, 1])
+            if math.sqrt(dx * dx + dy * dy) <= arrival_m:
                 self.active[i] = False
-                self.arrival_ms[int(i)] = t_ms
-                gone.append(int(i))
+                self.arrival_ms[i] = t_ms
+                gone.append(i)
         return gone

@@ -109,15 +109,16 @@ class _Recorder:
 
     def sample(self, t_ms: int, plant: Plant) -> None:
         n = len(self.names)
+        idx = plant.active_indices()
+        states, inputs = plant.states[idx], plant.inputs[idx]  # copies
         s = np.full((n, 4), np.nan)
         u = np.full((n, 2), np.nan)
-        idx = plant.active_indices()
-        s[idx], u[idx] = plant.states[idx], plant.inputs[idx]
+        s[idx], u[idx] = states, inputs
         self.times.append(t_ms)
         self.states.append(s)
         self.inputs.append(u)
         if self.log is not None:
-            self.log.plant(t_ms, [self.names[i] for i in idx], plant.states[idx], plant.inputs[idx])
+            self.log.plant(t_ms, [self.names[i] for i in idx.tolist()], states, inputs)
 
     def record(self, rec: Record) -> None:
         names = [self.names[i] for i in rec.aircraft]
