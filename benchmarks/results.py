@@ -421,10 +421,17 @@ def scenario5() -> Section:
     return Section("Scenario 5 — two aircraft, a narrow gap", lines)
 
 
+def bound_of(case: Case) -> float:
+    """Scenario 6's eq. 28 bound, km: 30 s at 200 m/s into the 25 km area."""
+    return intrusion_bound(25e3, 200, 30) / 1000
+
+
 def scenario6() -> Section:
-    cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
+    cs = ["blc", "sl-ac", "sl-rc", "sl-dc", "blc-cpa", "sl-ac-cpa"]
     case = run_case("scenario6_four_aircraft", cs)
-    bound = intrusion_bound(25e3, 200, 30) / 1000
+    cpa = ("blc-cpa", "sl-ac-cpa")
+    cpa_holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound_of(case) for c in cpa)
+    bound = bound_of(case)
     holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound for c in ("blc", "sl-ac"))
     lines = [
         *compute_table(case, cs),
@@ -441,15 +448,22 @@ def scenario6() -> Section:
             "setpoint circles leave no margin (eq. 33, lint W231), and SL-AC's 30 s period "
             "exceeds eq. 31's 23 s (lint W230)."
         ),
+        f"- With separation kept also at each interval's closest point of approach "
+        f"(`closest_approach on`, not a thesis setting; blc-cpa's local layer plans the four "
+        f"aircraft together): LoS {case.los('blc-cpa')} / {case.los('sl-ac-cpa')}, smallest "
+        f"{case.min_sep_km('blc-cpa'):.3f} / {case.min_sep_km('sl-ac-cpa'):.3f} km, intrusion "
+        f"{case.intrusion_km('blc-cpa'):.3f} / {case.intrusion_km('sl-ac-cpa'):.3f} km "
+        f"({verdict(cpa_holds)}). Compute {case.doc('blc-cpa')['compute']['total_s']:.2f} s "
+        f"against {case.doc('sl-ac-cpa')['compute']['total_s']:.2f} s.",
         f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
-        *images(plots(case, ["blc", "sl-ac"], ["trajectory", "separation"])),
+        *images(plots(case, ["blc", "sl-ac", "blc-cpa"], ["trajectory", "separation"])),
     ]
     return Section("Scenario 6 — four aircraft", lines)
 
 
 def head_on() -> Section:
-    cs = ["blc", "blc-sep", "sl-ac"]
+    cs = ["blc", "blc-sep", "blc-sep-cpa", "sl-ac"]
     case = run_case("head_on", cs)
     log = case.logs["blc-sep"]
     right = bool(np.nanmin(log.states[:, 0, 1]) < -1000 and np.nanmax(log.states[:, 1, 1]) > 1000)
@@ -462,8 +476,17 @@ def head_on() -> Section:
         f"- Scenario 8: with separation on both levels it is kept: smallest "
         f"{case.min_sep_km('blc-sep'):.3f} km against the 9.26 km minimum ({verdict(keeps)})"
         + (
-            "." if keeps else ": constraints at the 10 s samples leave a small dip between samples."
+            "."
+            if keeps
+            else ": constraints at the 10 s samples leave a small dip between samples (eq. 31 "
+            "is met, but eq. 32 allows √(δ² − (v·c)²) = 9.04 km between them)."
         ),
+        f"- Scenario 8 with the local layer keeping δ also at each interval's closest point of "
+        f"approach (blc-sep-cpa, `closest_approach on`, not a thesis setting): smallest "
+        f"{case.min_sep_km('blc-sep-cpa'):.3f} km, {case.los('blc-sep-cpa')} LoS intervals "
+        f"({verdict(case.los('blc-sep-cpa') == 0)}); compute "
+        f"{case.doc('blc-sep-cpa')['compute']['total_s']:.2f} s against blc-sep's "
+        f"{case.doc('blc-sep')['compute']['total_s']:.2f} s.",
         f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north) "
         f"({verdict(right)}).",
         "",

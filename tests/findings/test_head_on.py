@@ -1,6 +1,8 @@
 """Scenarios 7 and 8 (thesis): head-on, no forbidden area. BLC without separation on its local layer
 loses separation (scenario 7); with it (`blc-sep`) it keeps it (scenario 8); the exactly symmetric
-start resolves by both aircraft turning right.
+start resolves by both aircraft turning right. Measured between samples, blc-sep comes 1.6 m short
+(a strict xfail below); `blc-sep-cpa`, whose local layer also keeps δ at each interval's closest
+point of approach (`closest_approach on`, not a thesis setting), keeps it.
 
 Variant: the first 8 min (an exact prefix of the full run); the aircraft meet at about 350 s.
 """
@@ -15,7 +17,7 @@ from atcctl.sim.run import RunResult
 from tests.findings.variants import fly, variant
 
 EXAMPLE = "head_on.atc"
-NAMES = ("blc", "blc-sep")
+NAMES = ("blc", "blc-sep", "blc-sep-cpa")
 
 
 @pytest.fixture(scope="module")
@@ -47,6 +49,14 @@ def test_scenario8_blc_with_local_separation_keeps_it(
     scenario: Scenario, runs: dict[str, RunResult]
 ) -> None:
     metrics = runs["blc-sep"].metrics
+    assert metrics["los_events"] == []
+    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+
+
+def test_scenario8_with_closest_approach_keeps_it(
+    scenario: Scenario, runs: dict[str, RunResult]
+) -> None:
+    metrics = runs["blc-sep-cpa"].metrics
     assert metrics["los_events"] == []
     assert metrics["min_separation_m"] >= scenario.settings.separation_m
 
