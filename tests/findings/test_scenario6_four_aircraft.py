@@ -56,10 +56,7 @@ def test_no_intrusion_beyond_eq28(
 
 @pytest.mark.parametrize(
     "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=r))
-        for n, r in SEPARATION.items()
-    ]
+    [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=r)) for n, r in SEPARATION.items()]
     + ["blc-cpa", "sl-ac-cpa"],
 )
 def test_no_loss_of_separation(scenario: Scenario, runs: dict[str, RunResult], name: str) -> None:
