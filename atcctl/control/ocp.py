@@ -192,13 +192,13 @@ class Ocp:
     def _closest_approaches(self, states: Array, i: IntArray, j: IntArray) -> Array:
         """(pairs, N): each interval's closest approach of each pair on the predicted paths;
         +inf where it cannot be below δ (both ends farther than δ plus the distance the pair
-        can close in half a period), and where the interval starts within δ (the sample
-        before it already counts that; at the start nothing can be helped)."""
+        can close in half a period), and in the first interval of a pair that starts within δ
+        (nothing can help that)."""
         assert self.separation_m is not None
         gap = np.linalg.norm(states[i, :, :2] - states[j, :, :2], axis=-1)  # (pairs, N+1)
         reach = (states[i, :, 2] + states[j, :, 2]).max(axis=1) * self.period_s / 2
         near = np.minimum(gap[:, :-1], gap[:, 1:]) < self.separation_m + reach[:, None]
-        near &= gap[:, :-1] >= self.separation_m
+        near[:, 0] &= gap[:, 0] >= self.separation_m
         out = np.full(near.shape, np.inf)
         if near.any():
             pair, k = np.nonzero(near)
@@ -282,9 +282,8 @@ def closest_approach(
     closest (each from ``states`` (..., 4) under ``inputs`` (..., 2)), and that distance.
 
     The best of a grid of PATH_GRID + 1 instants, refined by Newton's method on d/dt ‖r‖² = 0
-    (r the relative position), so that t* and the distance are smooth in the plan. t* lies in
-    [period/PATH_GRID, period]: every instant of the interval is a valid place for a
-    constraint, and t = 0 is the previous sample's own row."""
+    (r the relative position), so that t* and the distance are smooth in the plan; t* lies in
+    [0, period]."""
 
     def relative(t: Array) -> tuple[Array, Array, Array]:
         p, v, a = _path_motion(states, inputs, t, method)
@@ -296,15 +295,15 @@ def closest_approach(
     r, _, _ = relative(grid)
     d2 = np.sum(r**2, axis=-1)
     best = np.argmin(d2, axis=-1)
-    grid_t = np.maximum(period_s * best / PATH_GRID, period_s / PATH_GRID)
-    grid_d = np.sqrt(np.take_along_axis(d2, np.maximum(best, 1)[..., None], -1)[..., 0])
+    grid_t = period_s * best / PATH_GRID
+    grid_d = np.sqrt(np.take_along_axis(d2, best[..., None], -1)[..., 0])
     t = grid_t[..., None]
     for _ in range(3):
         r, v, a = relative(t)
         slope = np.sum(r * v, axis=-1)
         curvature = np.sum(v * v, axis=-1) + np.sum(r * a, axis=-1)
         step = np.where(curvature > 0, slope / np.where(curvature > 0, curvature, 1.0), 0.0)
-        t = np.clip(t - step, period_s / PATH_GRID, period_s)
+        t = np.clip(t - step, 0.0, period_s)
     r, _, _ = relative(t)
     d = np.linalg.norm(r, axis=-1)[..., 0]
     # Newton went astray (a kink, a second minimum): the grid's point
@@ -693,6 +692,9 @@ class QpBuilder:
                     h,
                     ocp.method,
                 )
+                # x_0 is fixed: a point at the very start of the first interval would be a row
+                # without variables
+                t_star = np.where(interval == 0, np.maximum(t_star, h / PATH_GRID), t_star)
                 pi, jxi, jui = dynamics.position_jacobians(
                     states[i, interval], inputs[i, interval], t_star, ocp.method
                 )

@@ -37,11 +37,36 @@ def test_closest_approach_matches_brute_force() -> None:
         ub = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.5, 0.5) * math.pi / 180])
         t_star, d = closest_approach(a, ua, b, ub, h, Discretization.EXACT)
         expected = dense_min(a, ua, b, ub, h)
-        if t_star > h / 16 + 1e-9:  # below h/16 the point is the previous sample's
-            assert d == pytest.approx(expected, abs=1e-3)
-        assert h / 16 - 1e-12 <= t_star <= h
+        assert d == pytest.approx(expected, abs=1e-3)
+        assert 0.0 <= t_star <= h
         at_t = dynamics.position_at(a, ua, t_star) - dynamics.position_at(b, ub, t_star)
         assert float(np.linalg.norm(at_t)) == pytest.approx(float(d), abs=1e-9)
+
+
+def test_closest_approach_just_after_a_sample_is_found() -> None:
+    # head-on pair offset by exactly δ laterally, abreast at t = h/32 (inside the grid's first
+    # cell): the closest approach is δ there, not the larger distance at t = h/16
+    h, v = 30.0, 250.0
+    t0 = h / 32
+    a = np.array([-v * t0, 0.0, v, EAST])
+    b = np.array([v * t0, DELTA, v, WEST])
+    t_star, d = closest_approach(a, np.zeros(2), b, np.zeros(2), h, Discretization.EXACT)
+    assert float(t_star) == pytest.approx(t0, abs=1e-6)
+    assert float(d) == pytest.approx(DELTA, abs=1e-6)
+
+
+def test_an_interval_starting_within_separation_still_counts_its_dip() -> None:
+    # a head-on pair 100 m short of δ when abreast, inside interval 1, whose sample 1 is 1 μm
+    # short of δ: the dip inside the interval counts, not only the sample's micrometre
+    ocp = dataclasses.replace(crossing_pair(True), horizon=3)
+    h, v, y = 30.0, 200.0, DELTA - 100.0
+    x0 = math.sqrt((DELTA - 1e-6) ** 2 - y**2)
+    states = np.zeros((2, 4, 4))
+    for k in range(4):
+        t = h * (k - 1)  # sample 1 at t = 0
+        states[0, k] = [-x0 / 2 + v * t, 0.0, v, EAST]
+        states[1, k] = [x0 / 2 - v * t, y, v, WEST]
+    assert ocp.violation(states) == pytest.approx(100.0, abs=1e-6)
 
 
 def test_closest_approach_of_euler_segments_is_the_segment_distance() -> None:
