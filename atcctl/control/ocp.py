@@ -468,6 +468,14 @@ def _exit_side(
     return np.where(use[:, None], aligned, own)
 
 
+def _relative_track(heading_i: Array, heading_j: Array) -> Array:
+    """The direction of i's motion relative to j (equal speeds assumed, as the tie rule only
+    needs a side); i's own heading when they fly the same way."""
+    dx = np.sin(heading_i) - np.sin(heading_j)
+    dy = np.cos(heading_i) - np.cos(heading_j)
+    return np.where(np.hypot(dx, dy) > 1e-9, np.arctan2(dx, dy), heading_i)
+
+
 def _right_of(heading: Array) -> Array:
     """The unit vector to the right of a heading (clockwise from north): ties turn right."""
     return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
@@ -664,16 +672,9 @@ class QpBuilder:
             assert ocp.separation_m is not None
             si = states[rows.s_i, rows.s_step]
             sj = states[rows.s_j, rows.s_step]
-            rel_heading = np.arctan2(
-                np.sin(si[:, 3]) - np.sin(sj[:, 3]), np.cos(si[:, 3]) - np.cos(sj[:, 3])
-            )
-            moving = (
-                np.hypot(np.sin(si[:, 3]) - np.sin(sj[:, 3]), np.cos(si[:, 3]) - np.cos(sj[:, 3]))
-                > 1e-9
-            )
             nrm, lhs = _tangent(
                 si[:, :2] - sj[:, :2],
-                np.where(moving, rel_heading, si[:, 3]),
+                _relative_track(si[:, 3], sj[:, 3]),
                 np.full(rows.s_i.size, ocp.separation_m),
             )
             r = block(rows.s_i.size, True)
@@ -703,11 +704,9 @@ class QpBuilder:
                 )
                 hi = self._heading_at(states[i, interval], inputs[i, interval], t_star)
                 hj = self._heading_at(states[j, interval], inputs[j, interval], t_star)
-                rel_heading = np.arctan2(np.sin(hi) - np.sin(hj), np.cos(hi) - np.cos(hj))
-                moving = np.hypot(np.sin(hi) - np.sin(hj), np.cos(hi) - np.cos(hj)) > 1e-9
                 nrm, lhs = _tangent(
                     pi - pj,
-                    np.where(moving, rel_heading, hi),
+                    _relative_track(hi, hj),
                     np.full(k.size, ocp.separation_m),
                 )
                 r = block(k.size, True)

@@ -134,6 +134,27 @@ def _exact_displacement(
     return result
 
 
+def _displacement_derivatives(
+    v: FloatArray,
+    phi: FloatArray,
+    alpha: FloatArray,
+    beta: FloatArray,
+    t: FloatArray | float,
+    method: Discretization,
+) -> tuple[_ComplexArray, _ComplexArray, _ComplexArray | None, _ComplexArray | None]:
+    """``(Δq, ∂Δq/∂v, ∂Δq/∂α, ∂Δq/∂β)`` after time ``t`` (Δq = Δy + iΔx, still air); the input
+    derivatives are None for Euler, whose step the inputs do not move. ``∂Δq/∂φ`` is i·Δq."""
+    heading = np.exp(1j * phi)
+    if method is Discretization.EULER:
+        return t * v * heading, t * heading, None, None
+    e = _phase_moments(beta * t, 2)
+    dq = heading * t * (v * e[..., 0] + alpha * t * e[..., 1])
+    d_dv = heading * t * e[..., 0]
+    d_dalpha = heading * t**2 * e[..., 1]
+    d_dbeta = 1j * heading * t**2 * (v * e[..., 1] + alpha * t * e[..., 2])
+    return dq, d_dv, d_dalpha, d_dbeta
+
+
 def step(
     states: npt.ArrayLike,
     inputs: npt.ArrayLike,
@@ -185,18 +206,9 @@ def step_jacobians(
     b_mat[..., _V, 0] = h
     b_mat[..., _PHI, 1] = h
 
-    heading = np.exp(1j * phi)
-    if method is Discretization.EULER:
-        dq = h * v * heading
-        d_dv = h * heading
-        a_mat[..., _X, _V], a_mat[..., _Y, _V] = d_dv.imag, d_dv.real
-    else:
-        e = _phase_moments(beta * h, 2)
-        dq = heading * h * (v * e[..., 0] + alpha * h * e[..., 1])
-        d_dv = heading * h * e[..., 0]
-        d_dalpha = heading * h**2 * e[..., 1]
-        d_dbeta = 1j * heading * h**2 * (v * e[..., 1] + alpha * h * e[..., 2])
-        a_mat[..., _X, _V], a_mat[..., _Y, _V] = d_dv.imag, d_dv.real
+    dq, d_dv, d_dalpha, d_dbeta = _displacement_derivatives(v, phi, alpha, beta, h, method)
+    a_mat[..., _X, _V], a_mat[..., _Y, _V] = d_dv.imag, d_dv.real
+    if d_dalpha is not None and d_dbeta is not None:
         b_mat[..., _X, 0], b_mat[..., _Y, 0] = d_dalpha.imag, d_dalpha.real
         b_mat[..., _X, 1], b_mat[..., _Y, 1] = d_dbeta.imag, d_dbeta.real
     # ∂(e^{iφ}·D)/∂φ = i·Δq: turning the heading rotates the displacement by +90°.
@@ -338,16 +350,8 @@ def position_jacobians(
     p_u = np.zeros((*lead, 2, 2))
     p_x[..., 0, _X] = 1.0
     p_x[..., 1, _Y] = 1.0
-    heading = np.exp(1j * phi)
-    if method is Discretization.EULER:
-        dq = time * v * heading
-        d_dv = time * heading
-    else:
-        e = _phase_moments(beta * time, 2)
-        dq = heading * time * (v * e[..., 0] + alpha * time * e[..., 1])
-        d_dv = heading * time * e[..., 0]
-        d_dalpha = heading * time**2 * e[..., 1]
-        d_dbeta = 1j * heading * time**2 * (v * e[..., 1] + alpha * time * e[..., 2])
+    dq, d_dv, d_dalpha, d_dbeta = _displacement_derivatives(v, phi, alpha, beta, time, method)
+    if d_dalpha is not None and d_dbeta is not None:
         p_u[..., 0, 0], p_u[..., 1, 0] = d_dalpha.imag, d_dalpha.real
         p_u[..., 0, 1], p_u[..., 1, 1] = d_dbeta.imag, d_dbeta.real
     d_dphi = 1j * dq
