@@ -153,6 +153,27 @@ def level_disagreement(log: LoggedRun) -> float:
     return opposite / counted if counted else 0.0
 
 
+def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
+    """Aircraft 0 from start_ms to end_ms: (largest distance of its path from the straight line
+    joining the path's ends, largest distance of the setpoints in force there from that line), m.
+    Where the shortest path is straight, the first is the curve the thesis sees in Figs. 11 and 17;
+    the second is the global plan's own."""
+    inside = (log.plant_times_ms >= start_ms) & (log.plant_times_ms <= end_ms)
+    path = log.states[inside, 0, :2]
+    chord = path[-1] - path[0]
+    normal = np.array([-chord[1], chord[0]]) / math.hypot(*chord)
+    in_force: dict[int, list[float]] = {}  # the latest update wins, as the local layer sees it
+    for doc in log.setpoints:
+        for k, t_ms in enumerate(doc["times_ms"]):
+            if start_ms <= t_ms <= end_ms:
+                in_force[t_ms] = doc["positions"][0][k]
+    setpoints = np.array(list(in_force.values()))
+    return (
+        float(np.max(np.abs((path - path[0]) @ normal))),
+        float(np.max(np.abs((setpoints - path[0]) @ normal))),
+    )
+
+
 def y_at_x(log: LoggedRun, j: int, x_m: float) -> float | None:
     xs, ys = log.states[:, j, 0], log.states[:, j, 1]
     ok = ~np.isnan(xs)
@@ -282,18 +303,25 @@ def scenario3() -> Section:
     wide, narrow = (level_disagreement(case.logs["blc-wide"]), level_disagreement(case.logs["blc"]))
     holds_wide = wide > narrow
     curve_final, curve_next = turning_deg(case.logs["blc-feedback"]), turning_deg(case.logs["blc"])
-    holds_next = curve_next < curve_final
+    # between area1 (passed at about 950 s) and area2 (reached at 2700 s): a straight shortest path
+    bow_final, asked_final = bow(case.logs["blc-feedback"], 1_200_000, 2_700_000)
+    bow_next, asked_next = bow(case.logs["blc"], 1_200_000, 2_700_000)
+    holds_next = bow_next <= asked_next < bow_final - 1000.0
     lines = [
         *compute_table(case, cs),
         "",
         f"- Feedback with a wider local speed bound makes the levels disagree: in "
         f"{100 * wide:.0f} % of global periods blc-wide's local layer accelerated against its "
         f"global plan, {100 * narrow:.0f} % with equal bounds (blc) ({verdict(holds_wide)}).",
-        f"- `target next` reduces the curvature (the thesis: removes it): total turning "
-        f"{curve_next:.0f}° (blc, target "
-        f"next) against {curve_final:.0f}° (blc-feedback, target final); paths "
-        f"{case.path_km('blc'):.1f} and {case.path_km('blc-feedback'):.1f} km "
-        f"({verdict(holds_next)}).",
+        f"- `target next` removes the curvature: between the first two areas, where the shortest "
+        f"path is straight (1200–2700 s), blc-feedback (target final) bows "
+        f"{bow_final / 1000:.1f} km off the straight line, further than any of its setpoints "
+        f"({asked_final / 1000:.1f} km): "
+        f"the local layer's own curve. blc (target next) bows {bow_next / 1000:.1f} km, no further "
+        f"than its setpoints ({asked_next / 1000:.1f} km): what remains is the global plan's "
+        f"rounding, re-planned from the measured state at 300 s samples ({verdict(holds_next)}). "
+        f"Total turning {curve_next:.0f}° against {curve_final:.0f}°; paths "
+        f"{case.path_km('blc'):.1f} and {case.path_km('blc-feedback'):.1f} km.",
         f"- Compute: thesis > 93 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
         *images(plots(case, ["blc", "blc-feedback", "blc-wide"], ["trajectory", "controls"])),

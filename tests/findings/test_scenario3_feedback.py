@@ -1,17 +1,24 @@
 """Scenario 3 (thesis sc. 3): with feedback on and a wider local speed bound the two levels' inputs
 disagree (`blc-wide`, thesis Figs. 21–22); `target next` removes the curvature that the local layer
 adds when it pulls toward the final destination (`blc` against `blc-feedback`, thesis Figs. 17–18).
-Here it reduces the curvature (by about a third) rather than removing it: with `target next` the
-plant still passes up to 3 km from a setpoint (r_s = 7.65 km). Both paths have the same length: the
-speed stays at 200 m/s and both arrive at the same time.
+
+The curvature is the thesis's Fig. 11/17 curve: between two forbidden areas, where the shortest path
+is straight, the local layer pulling toward the final destination "strafes away from the setpoints"
+and the path bows. Measured between the first two areas (from 1200 s, the first global instant after
+the plant passes area1, to 2700 s, when it reaches area2): the largest distance of the plant path
+from the straight line joining its ends, against the largest distance of the setpoints in force
+there from the same line (the global plan's own rounding, which the local layer is asked to follow).
+With `target final` the path bows about 6 km, further than any setpoint; with `target next` about
+1 km, no further than its setpoints: the local layer adds no curve of its own. What remains is the
+global layer's, which re-plans from the measured state (feedback on) with 300 s samples. Both paths
+have the same length: the speed stays at 200 m/s and both arrive at the same time.
 
 Variant: the first 45 min (an exact prefix of the full run), past the first forbidden area and into
 the second.
 
 Measures: the disagreement is counted at each global solve, between the global plan's first
-acceleration and the acceleration the local layer applies at that instant. The curvature is the
-plant's total heading change ∫|β| dt and its mean distance from the setpoints at their times (the
-local layer "strafes away from the setpoints", thesis sc. 3).
+acceleration and the acceleration the local layer applies at that instant. Besides the bow, the
+plant's total heading change ∫|β| dt and its mean distance from the setpoints at their times.
 """
 
 from __future__ import annotations
@@ -109,8 +116,40 @@ def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:
     return float(np.mean(distances))
 
 
-def test_target_next_reduces_the_curvature(runs: dict[str, tuple[RunResult, LoggedRun]]) -> None:
+BETWEEN_AREAS_MS = (1_200_000, 2_700_000)
+
+
+def bow(result: RunResult, logged: LoggedRun) -> tuple[float, float]:
+    """(largest distance of the plant path from the straight line joining its positions at the
+    ends of BETWEEN_AREAS_MS, largest distance of the setpoints in force there from that line)."""
+    start, end = BETWEEN_AREAS_MS
+    times = result.path.times_ms
+    inside = (times >= start) & (times <= end)
+    path = result.path.states[inside, 0, :2]
+    chord = path[-1] - path[0]
+    normal = np.array([-chord[1], chord[0]]) / math.hypot(*chord)
+    in_force: dict[int, list[float]] = {}  # the latest update wins, as the local layer sees it
+    for doc in logged.setpoints:
+        for k, t_ms in enumerate(doc["times_ms"]):
+            if start <= t_ms <= end:
+                in_force[t_ms] = doc["positions"][0][k]
+    assert len(in_force) >= 5
+    setpoints = np.array(list(in_force.values()))
+    return (
+        float(np.max(np.abs((path - path[0]) @ normal))),
+        float(np.max(np.abs((setpoints - path[0]) @ normal))),
+    )
+
+
+def test_target_next_removes_the_curvature(runs: dict[str, tuple[RunResult, LoggedRun]]) -> None:
     next_, final = runs["blc"], runs["blc-feedback"]
-    # at least 20 % less turning, and at least 20 % closer to the setpoints
+    bow_next, setpoints_next = bow(*next_)
+    bow_final, setpoints_final = bow(*final)
+    # target final: the path bows further than the global plan asks, by kilometres
+    assert bow_final > setpoints_final + 1000.0
+    # target next: a quarter of that at most, and no further than the setpoints in force
+    assert bow_next <= 0.25 * bow_final
+    assert bow_next <= setpoints_next
+    # and over the whole variant: at least 20 % less turning, at least 20 % closer to the setpoints
     assert turned_rad(next_[0], 0) <= 0.8 * turned_rad(final[0], 0)
     assert mean_setpoint_distance(*next_) <= 0.8 * mean_setpoint_distance(*final)
