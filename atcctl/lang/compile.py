@@ -370,17 +370,31 @@ class _Compiler:
             if kind is ValueKind.COUNT:
                 return self.count(spec, value, owner)
             return value.value
+        if kind is ValueKind.SWITCH and isinstance(value, ast.Number):
+            # on, with this value instead of the default (a layer's own separation minimum)
+            length = self.quantity(spec, value, owner)
+            if length is not None and not (length > 0 and math.isfinite(length)):
+                self.error(
+                    "E112",
+                    f"'{spec.name}' in {owner} must be positive, found "
+                    f"{value.text} {value.unit or ''}".rstrip(),
+                    value.span,
+                    f"use a length greater than zero, or write {spec.name} off",
+                )
+                return None
+            return length
         # words
         if not isinstance(value, ast.Word):
             return self.wrong_kind(spec, value, owner)
-        if kind is ValueKind.BOOL:
+        if kind in (ValueKind.BOOL, ValueKind.SWITCH):
             if value.name in ("on", "off"):
                 return value.name == "on"
+            or_length = f", or a length: {spec.name} 11 km" if kind is ValueKind.SWITCH else ""
             self.error(
                 "E114",
-                f"'{spec.name}' in {owner} is on or off, found '{value.name}'",
+                f"'{spec.name}' in {owner} is {kind.value}, found '{value.name}'",
                 value.span,
-                f"write {spec.name} on, or {spec.name} off",
+                f"write {spec.name} on, or {spec.name} off{or_length}",
             )
             return None
         if kind is ValueKind.CHOICE:
@@ -750,7 +764,8 @@ class _Compiler:
             accel=accel,
             turn=turn,
             weights=weights,
-            separation=separation if isinstance(separation, bool) else None,
+            separation=None if separation is None else separation is not False,
+            separation_m=separation if isinstance(separation, float) else None,
             model=Discretization(model) if isinstance(model, str) else Discretization.EXACT,
             sqp=sqp,
             closest_approach=closest is True,

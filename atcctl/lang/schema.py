@@ -19,6 +19,7 @@ class ValueKind(Enum):
     COUNT = "a whole number"
     NUMBER = "a number"
     BOOL = "on or off"
+    SWITCH = "on, off or a length"
     CHOICE = "one of the listed words"
     REF = "a layer name"
     WORD = "a name"
@@ -88,7 +89,7 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("accel", _R, "accel ±0.1 m/s2", Dimension.ACCELERATION),
         Key("turn", _R, "turn ±0.5 deg/s", Dimension.TURN_RATE, required=True),
         Key("weights", ValueKind.BLOCK, "weights { destination 1e-4 }", block="weights"),
-        Key("separation", ValueKind.BOOL, "separation on"),
+        Key("separation", ValueKind.SWITCH, "separation 11 km", _L),
         Key("model", ValueKind.CHOICE, "model exact", choices=("exact", "euler")),
         Key("closest_approach", ValueKind.BOOL, "closest_approach on"),
         Key("sqp", ValueKind.BLOCK, "sqp { mode full  tolerance 1e-6 }", block="sqp"),

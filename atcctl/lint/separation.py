@@ -7,9 +7,9 @@ from collections.abc import Iterator
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, Severity
 from atcctl.lint import fmt
-from atcctl.lint.common import exceeds, first_span, grouped, layer_uses, top_speed
+from atcctl.lint.common import REL_TOL, exceeds, first_span, grouped, layer_uses, top_speed
 from atcctl.lint.rule import Rule, diagnostic
-from atcctl.model.scenario import Role, Scenario
+from atcctl.model.scenario import Layer, Role, Scenario
 
 SEPARATION_BETWEEN_SAMPLES = CodeInfo(
     code="W230",
@@ -19,14 +19,16 @@ SEPARATION_BETWEEN_SAMPLES = CodeInfo(
     explanation=(
         "A layer with separation on keeps every pair δ apart only at its samples (eq. 11). Two "
         "aircraft flying head-on close at 2·v_max, so between samples they can come closer "
-        "unless c ≤ δ/(2·v_max) (eq. 31; the thesis: 5 nm at 200 m/s gives 23 s). To hold δ "
-        "with a longer period the constraint would need the margin of eq. 34, "
-        "√((δ + 2·r_s)² + (v_max·c)²), where r_s is the setpoint radius when the layer is a "
-        "bi-level controller's global layer (the local plans may use it) and 0 otherwise. "
-        "Shorten the period, enforce separation in a faster layer (a local layer with "
-        "separation on, as in the thesis's scenario 8), or set `closest_approach on` in the "
-        "layer: it then also keeps δ at each interval's closest point of approach on the "
-        "predicted paths (not a thesis setting; this warning is then not given)."
+        "unless c ≤ δ/(2·v_max) (eq. 31; the thesis: 5 nm at 200 m/s gives 23 s); even then a "
+        "pair can dip to √(δ² − (v_max·c)²) between samples (eq. 32). To hold δ with a longer "
+        "period the constraint needs the margin of eq. 34, √((δ + 2·r_s)² + (v_max·c)²), where "
+        "r_s is the setpoint radius when the layer is a bi-level controller's global layer (the "
+        "local plans may use it) and 0 otherwise: write it as the layer's own minimum, "
+        "`separation 14.6 km`. A layer with its own minimum is judged against eq. 34 whatever "
+        "its period. Otherwise shorten the period, enforce separation in a faster layer (a local "
+        "layer with separation on, as in the thesis's scenario 8), or set `closest_approach on` "
+        "in the layer: it then also keeps its minimum at each interval's closest point of "
+        "approach on the predicted paths (not a thesis setting; this warning is then not given)."
     ),
 )
 
@@ -37,14 +39,26 @@ LOCAL_WITHOUT_SEPARATION = CodeInfo(
     summary="a bi-level controller's local layer does not enforce separation",
     explanation=(
         "Each local layer plans one aircraft on its own and may go anywhere within its setpoint "
-        "circles (eq. 23). The global plan keeps aircraft δ apart at its samples, and between "
-        "them as little as δ_r = √(δ² − (v_max·c_r)²) (eq. 32); two local plans at opposite "
-        "edges of their circles can then come as close as δ_d = δ_r − 2·r_s (eq. 33). This is "
-        "the thesis's scenario 7, where a head-on pair loses separation. Turn `separation on` "
-        "in the local layer (the aircraft are then planned together, scenario 8), or make the "
-        "setpoint radius small against the separation minimum."
+        "circles (eq. 23). The global plan keeps aircraft δ_s apart at its samples (δ_s is the "
+        "global layer's own minimum, or the scenario's δ), and between them as little as "
+        "δ_r = √(δ_s² − (v_max·c_r)²) (eq. 32; δ_s itself with closest_approach on); two local "
+        "plans at opposite edges of their circles can then come as close as δ_d = δ_r − 2·r_s "
+        "(eq. 33). This is the thesis's scenario 7, where a head-on pair loses separation. Give "
+        "the global layer eq. 34's margin, `separation` √((δ + 2·r_s)² + (v_max·c_r)²) "
+        "(δ + 2·r_s with closest_approach on); turn `separation on` in the local layer (the "
+        "aircraft are then planned together, scenario 8); or make the setpoint radius small "
+        "against the separation minimum. No warning is given when δ_d ≥ δ."
     ),
 )
+
+
+def eq34_margin(delta_m: float, radius_m: float, layer: Layer) -> float:
+    """The minimum a layer must keep at its samples (its closest points of approach with
+    closest_approach on) so that aircraft stay ``delta_m`` apart when each may still move
+    ``radius_m`` away from its plan (eq. 34; eq. 33 alone with closest_approach on)."""
+    if layer.closest_approach:
+        return delta_m + 2.0 * radius_m
+    return math.hypot(delta_m + 2.0 * radius_m, top_speed(layer) * layer.period_s)
 
 
 def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
@@ -57,12 +71,32 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
         v = top_speed(layer)
         if not layer.separation or layer.closest_approach or v <= 0:
             continue
+        r_s = use.setpoints.radius_m if use.setpoints and layer.role is Role.GLOBAL else 0.0
+        needed = eq34_margin(delta, r_s, layer)
+        margin = f"eq. 34 with r_s = {fmt.km(r_s)}" if r_s else "eq. 34"
+        fixes = (
+            f"set separation {fmt.km_ceil(needed)} in layer {layer.name}, shorten its period, "
+            "enforce separation in a faster layer, or set closest_approach on"
+        )
+        own = layer.separation_m
+        if own is not None:
+            if own >= needed * (1.0 - REL_TOL):
+                continue
+            between = math.sqrt(max(own**2 - (v * layer.period_s) ** 2, 0.0))  # eq. 32
+            found = diagnostic(
+                SEPARATION_BETWEEN_SAMPLES,
+                f"layer {layer.name} keeps {fmt.km(own)} at its samples every "
+                f"{fmt.period(layer.period_ms)}, and between them a head-on pair at "
+                f"{fmt.speed(v)} may close to {fmt.km(between)} (eq. 32); holding "
+                f"{fmt.km(delta)} needs {fmt.km(needed)} ({margin})",
+                layer.span_of("separation"),
+                fixes,
+            )
+            findings.append((found, use.controller_name))
+            continue
         bound_s = delta / (2.0 * v)  # eq. 31
         if not exceeds(layer.period_s, bound_s):
             continue
-        r_s = use.setpoints.radius_m if use.setpoints and layer.role is Role.GLOBAL else 0.0
-        needed = math.hypot(delta + 2.0 * r_s, v * layer.period_s)  # eq. 34
-        margin = f"eq. 34 with r_s = {fmt.km(r_s)}" if r_s else "eq. 34"
         found = diagnostic(
             SEPARATION_BETWEEN_SAMPLES,
             f"layer {layer.name} checks separation every {fmt.period(layer.period_ms)}, more "
@@ -71,8 +105,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             f"{fmt.km(needed)} constraint ({margin})",
             layer.span_of("period"),
             f"shorten the period of layer {layer.name} to at most "
-            f"{fmt.seconds_floor(bound_s)}, enforce separation in a faster layer, or set "
-            "closest_approach on",
+            f"{fmt.seconds_floor(bound_s)}, " + fixes.replace(", shorten its period", ""),
         )
         findings.append((found, use.controller_name))
     yield from grouped(findings)
@@ -91,10 +124,6 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
         span = first_span(
             local.definition.spans.get("separation"), blc.spans.get("local"), blc.span
         )
-        hint = (
-            f"turn `separation on` in layer {local.name}: the aircraft are then planned "
-            "together on the local level too (the thesis's scenario 8)"
-        )
         if not g.separation:
             yield diagnostic(
                 LOCAL_WITHOUT_SEPARATION,
@@ -105,9 +134,24 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
                 f"turn `separation on` in layer {g.name} or in layer {local.name}",
             )
             continue
-        v_c = top_speed(g) * g.period_s
-        delta_r = math.sqrt(max(delta**2 - v_c**2, 0.0))  # eq. 32
+        kept = g.separation_m or delta
+        if g.closest_approach:
+            delta_r = kept
+            between = (
+                f"the global plan of layer {g.name} keeps them δ_r = {fmt.km(kept)} apart also "
+                "between its samples (closest_approach on)"
+            )
+        else:
+            v_c = top_speed(g) * g.period_s
+            delta_r = math.sqrt(max(kept**2 - v_c**2, 0.0))  # eq. 32
+            between = (
+                f"δ_r = √(δ_s² − (v_max·c_r)²) = {fmt.km(delta_r)} is how close the global plan "
+                f"of layer {g.name} may bring them between its samples (eq. 32, δ_s = "
+                f"{fmt.km(kept)})"
+            )
         delta_d = delta_r - 2.0 * r_s  # eq. 33
+        if delta_d >= delta * (1.0 - REL_TOL):
+            continue
         formula = f"eq. 33: δ_d = δ_r − 2·r_s = {fmt.km(delta_r)} − 2 × {fmt.km(r_s)}"
         if delta_d > 0:
             closest = (
@@ -121,11 +165,10 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
             f"controller {blc.name}: local layer {local.name} does not enforce separation, so "
             f"aircraft may come {closest}",
             span,
-            hint,
-            [
-                f"δ_r = √(δ² − (v_max·c_r)²) = {fmt.km(delta_r)} is how close the global plan "
-                f"of layer {g.name} may bring them between its samples (eq. 32)"
-            ],
+            f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, g))} in layer {g.name} "
+            f"(eq. 34), or turn `separation on` in layer {local.name}: the aircraft are then "
+            "planned together on the local level too (the thesis's scenario 8)",
+            [between],
         )
 
 

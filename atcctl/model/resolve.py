@@ -53,6 +53,7 @@ def resolve_layer(
         model=defn.model,
         sqp=defn.sqp,
         closest_approach=defn.closest_approach,
+        separation_m=defn.separation_m,
         definition=defn,
     )
 

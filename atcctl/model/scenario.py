@@ -142,6 +142,9 @@ class LayerDef:
     turn: Range  # rad/s
     weights: Weights = Weights()
     separation: bool | None = None  # None: the role's default
+    # the minimum the layer's separation constraint keeps (`separation 29 km`); None: the
+    # scenario's δ. A margin above δ is how the thesis holds δ between samples (eqs. 32–34).
+    separation_m: float | None = None
     model: Discretization = Discretization.EXACT
     sqp: SqpSettings = SqpSettings()
     # separation also at each interval's closest point of approach on the predicted paths
@@ -171,6 +174,7 @@ class Layer:
     model: Discretization
     sqp: SqpSettings
     closest_approach: bool
+    separation_m: float | None  # the layer's own minimum; None: the scenario's δ
     definition: LayerDef = field(compare=False, repr=False)
 
     @property

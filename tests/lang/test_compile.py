@@ -332,3 +332,49 @@ def test_closest_approach_is_off_unless_set_and_inherited_through_extends() -> N
     )
     flags = {layer.name: layer.closest_approach for layer in scenario.layers}
     assert flags == {"a": False, "b": True, "c": True, "d": False}
+
+
+def test_a_layers_own_separation_minimum() -> None:
+    scenario = from_text(
+        AC + "aircraft AC2 { position (140, 0) km  heading -90 deg  speed 200 m/s"
+        "  destination (0, 0) km }\n"
+        "layer a { period 30 s  horizon 4  speed 200 m/s  turn ±0.5 deg/s }\n"
+        "layer b extends a { separation 29 km }\n"
+        "layer c extends b { period 20 s }\n"
+        "layer d extends c { separation off }\n"
+        "layer e extends c { separation 8 nm }\n"
+        "layer f extends c { separation on }\n"
+        "controller x { layer c }\n"
+    )
+    found = {layer.name: (layer.separation, layer.separation_m) for layer in scenario.layers}
+    assert found == {
+        "a": (None, None),  # the role's default, at the scenario's δ
+        "b": (True, 29_000.0),
+        "c": (True, 29_000.0),
+        "d": (False, None),
+        "e": (True, pytest.approx(8 * 1852.0)),
+        "f": (True, None),  # on, at the scenario's δ: the child's value replaces the parent's
+    }
+    spec = scenario.controller("x")
+    assert isinstance(spec, SingleLevel)
+    assert (spec.layer.separation, spec.layer.separation_m) == (True, 29_000.0)
+
+
+@pytest.mark.parametrize(
+    ("value", "code", "says"),
+    [
+        ("-3 km", "E112", "'separation' in layer L must be positive, found -3 km"),
+        ("0 km", "E112", "'separation' in layer L must be positive, found 0 km"),
+        ("maybe", "E114", "'separation' in layer L is on, off or a length, found 'maybe'"),
+        ("5 s", "E103", "'separation' in layer L expects a length, found 's' (a time)"),
+        ("5", "E104", "expected a unit after 5"),
+    ],
+)
+def test_a_bad_layer_separation_is_an_error(value: str, code: str, says: str) -> None:
+    found = codes_of(
+        AC
+        + f"layer L {{ period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s separation {value} }}\n"
+        "controller c { layer L }\n"
+    )
+    assert [c for c, _ in found] == [code]
+    assert says in found[0][1]

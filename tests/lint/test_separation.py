@@ -4,6 +4,7 @@ import dataclasses
 
 from atcctl.diagnostics import Severity
 from atcctl.lint.separation import check_local_separation, check_separation_sampling
+from atcctl.model.scenario import Aircraft, LayerDef
 from tests.lint.conftest import Builder, layer_def
 
 
@@ -21,8 +22,8 @@ def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
     # Shared by blc and blc-sep with the same setpoint radius: one diagnostic.
     assert found.notes == ("in controllers blc, blc-sep",)
     assert found.hint == (
-        "shorten the period of layer rough to at most 23.1 s, enforce separation in a "
-        "faster layer, or set closest_approach on"
+        "shorten the period of layer rough to at most 23.1 s, set separation 14.6 km in layer "
+        "rough, enforce separation in a faster layer, or set closest_approach on"
     )
     assert found.span == layer_def(scenario, "rough").spans["period"]
 
@@ -117,3 +118,74 @@ def test_defaulted_local_separation_points_at_the_controller(build: Builder) -> 
     assert found.span == blc.spans["local"]
     # 20 s at 200 m/s: δ_r = √(9.26² − 4²) = 8.35 km, δ_d = 6.35 km.
     assert "within 6.35 km of each other" in found.message
+
+
+def own_minimum(defn: LayerDef, metres: float) -> LayerDef:
+    """``defn`` with ``separation METRES`` written in it."""
+    return dataclasses.replace(defn, separation=True, separation_m=metres)
+
+
+def two_head_on(build: Builder) -> list[Aircraft]:
+    return [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+
+
+def test_a_layer_with_eq34s_margin_holds_separation(build: Builder) -> None:
+    # Single level at 30 s: eq. 34 with r_s = 0 is √(9.26² + 6²) = 11.034 km.
+    rough = own_minimum(build.layer("rough", 30, 8), 11_040.0)
+    scenario = build.scenario(two_head_on(build), [], [build.single("sl", rough, 2)])
+    assert not list(check_separation_sampling(scenario))
+
+
+def test_a_layer_below_eq34s_margin_is_judged_whatever_its_period(build: Builder) -> None:
+    # 10 s is within eq. 31's 23 s, but an own minimum is held to eq. 34: 9.3 km is below
+    # √(9.26² + 2²) = 9.47 km, and between samples a pair may close to √(9.3² − 2²) = 9.08 km.
+    fast = own_minimum(build.layer("fast", 10, 8, separation=True), 9_300.0)
+    scenario = build.scenario(two_head_on(build), [], [build.single("sl", fast, 2)])
+    [found] = check_separation_sampling(scenario)
+    assert found.message == (
+        "layer fast keeps 9.30 km at its samples every 10 s, and between them a head-on pair at "
+        "200 m/s may close to 9.08 km (eq. 32); holding 9.26 km needs 9.47 km (eq. 34)"
+    )
+    assert found.hint is not None and found.hint.startswith("set separation 9.48 km in layer fast")
+    assert found.span == fast.spans["separation"]
+
+
+def test_global_margin_counts_the_setpoint_radius(build: Builder) -> None:
+    # Global layer at 30 s with r_s = 2 km: eq. 34 √((9.26 + 4)² + 6²) = 14.55 km.
+    local = build.layer("local", 10, None)
+    for metres, warned in ((14_560.0, False), (11_040.0, True)):
+        rough = own_minimum(build.layer("rough", 30, 8), metres)
+        blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+        scenario = build.scenario(two_head_on(build), [], [blc])
+        assert bool(list(check_separation_sampling(scenario))) is warned
+        assert bool(list(check_local_separation(scenario))) is warned
+
+
+def test_local_without_separation_suggests_eq34s_margin(build: Builder) -> None:
+    rough = own_minimum(build.layer("rough", 30, 8), 11_040.0)
+    local = build.layer("local", 10, None)
+    blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(two_head_on(build), [], [blc]))
+    # eq. 32 with δ_s = 11.04 km: √(11.04² − 6²) = 9.27 km; eq. 33: 9.27 − 4 = 5.27 km
+    assert "within 5.27 km of each other" in found.message
+    assert found.hint is not None and found.hint.startswith(
+        "set separation 14.6 km in layer rough (eq. 34), or turn `separation on` in layer local"
+    )
+    assert found.notes[0].endswith("between its samples (eq. 32, δ_s = 11.0 km)")
+
+
+def test_local_without_separation_under_a_closest_approach_global_layer(build: Builder) -> None:
+    # With closest_approach on the global plan keeps δ_s between samples too: eq. 33 alone.
+    local = build.layer("local", 10, None)
+    rough = dataclasses.replace(build.layer("rough", 30, 8), closest_approach=True)
+    blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(two_head_on(build), [], [blc]))
+    assert "within 5.26 km of each other (eq. 33: δ_d = δ_r − 2·r_s = 9.26 km − 2 × 2.00 km)" in (
+        found.message
+    )
+    assert found.hint is not None and found.hint.startswith("set separation 13.3 km in layer rough")
+    assert "also between its samples (closest_approach on)" in found.notes[0]
+    # δ + 2·r_s = 13.26 km is enough
+    rough = own_minimum(rough, 13_260.0)
+    blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+    assert not list(check_local_separation(build.scenario(two_head_on(build), [], [blc])))

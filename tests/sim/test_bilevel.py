@@ -234,3 +234,21 @@ def test_local_solves_are_decentralized(monkeypatch: pytest.MonkeyPatch) -> None
         assert s.ocp.centers.shape == (1, 2)
     local_times = [s.t_ms for s in solves if s.role is Role.LOCAL]
     assert local_times == sorted(t for t in range(0, 180_000, 10_000) for _ in range(2))
+
+
+def test_a_layers_own_separation_minimum_reaches_its_solves(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """`separation 20 km` in the global layer (eq. 34's margin): its OCPs keep 20 km, while the
+    scenario's δ, which the metrics measure, stays 5 nm."""
+    source = bilevel_source(60, 30, 10, 2, 6, aircraft=2)
+    source = source.replace(
+        "weights { destination 1e-4 }", "weights { destination 1e-4 }\n    separation 20 km"
+    )
+    source = source.replace("horizon 6 }", "horizon 6;  separation off }")
+    scenario = compile_scenario(source)
+    assert scenario.settings.separation_m == pytest.approx(9260.0)
+    _, solves = run_capturing(scenario, monkeypatch)
+    globals_ = [s for s in solves if s.role is Role.GLOBAL]
+    assert len(globals_) == 3 and all(s.ocp.separation_m == 20_000.0 for s in globals_)
+    assert all(s.ocp.separation_m is None for s in solves if s.role is Role.LOCAL)
