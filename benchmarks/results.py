@@ -455,70 +455,100 @@ def bound_of(case: Case) -> float:
 
 
 def scenario6() -> Section:
-    cs = ["blc", "sl-ac", "sl-rc", "sl-dc", "blc-cpa", "sl-ac-cpa"]
+    cs = ["blc", "sl-ac", "sl-rc", "sl-dc", "blc-margin", "sl-ac-margin", "blc-cpa", "sl-ac-cpa"]
     case = run_case("scenario6_four_aircraft", cs)
-    cpa = ("blc-cpa", "sl-ac-cpa")
-    cpa_holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound_of(case) for c in cpa)
     bound = bound_of(case)
-    holds = all(case.los(c) == 0 and case.intrusion_km(c) <= bound for c in ("blc", "sl-ac"))
+
+    def holds(pair: tuple[str, str]) -> bool:
+        return all(case.los(c) == 0 and case.intrusion_km(c) <= bound for c in pair)
+
+    def measured(pair: tuple[str, str]) -> str:
+        a, b = pair
+        return (
+            f"LoS {case.los(a)} / {case.los(b)}, smallest {case.min_sep_km(a):.2f} / "
+            f"{case.min_sep_km(b):.2f} km, intrusion {case.intrusion_km(a):.3f} / "
+            f"{case.intrusion_km(b):.3f} km"
+        )
+
+    def compute(pair: tuple[str, str]) -> str:
+        a, b = pair
+        return (
+            f"{case.doc(a)['compute']['total_s']:.2f} s against "
+            f"{case.doc(b)['compute']['total_s']:.2f} s"
+        )
+
+    thesis, margin, cpa = ("blc", "sl-ac"), ("blc-margin", "sl-ac-margin"), ("blc-cpa", "sl-ac-cpa")
     lines = [
         *compute_table(case, cs),
         "",
         f"- Four aircraft, no loss of separation and no intrusion beyond eq. 28's {bound:.2f} km "
-        f"(30 s at 200 m/s into 25 km) for BLC and SL-AC: LoS {case.los('blc')} / "
-        f"{case.los('sl-ac')}, intrusion {case.intrusion_km('blc'):.3f} / "
-        f"{case.intrusion_km('sl-ac'):.3f} km ({verdict(holds)})"
+        f"(30 s at 200 m/s into 25 km) for BLC and SL-AC, with the thesis's own margins kept at "
+        f"the samples (eq. 34; blc-margin: the decentralised BLC, its global layer at 29 km, its "
+        f"local layers without separation; sl-ac-margin: 11.04 km): {measured(margin)} "
+        f"({verdict(holds(margin))}). Compute {compute(margin)}.",
+        f"- With a 5 nm constraint, as Table A.12 has it (blc, sl-ac): {measured(thesis)} "
+        f"({verdict(holds(thesis))})"
         + (
             "."
-            if holds
-            else ": the losses happen between samples, as the thesis's own "
-            "analysis allows — BLC's local layers do not enforce separation and its 3.5 km "
-            "setpoint circles leave no margin (eq. 33, lint W231), and SL-AC's 30 s period "
-            "exceeds eq. 31's 23 s (lint W230)."
+            if holds(thesis)
+            else ": the losses happen between samples, as the thesis's own analysis predicts "
+            "(its scenario 7): BLC's global plan at 120 s samples can pass a head-on pair "
+            "through each other (eq. 32 gives δ_r = 0) and its decentralised local layers may use "
+            "their 3.5 km setpoint circles (eq. 33, lint W231); SL-AC's 30 s period exceeds eq. "
+            "31's 23 s (lint W230). Lint computes the margins above."
         ),
         f"- With separation kept also at each interval's closest point of approach "
         f"(`closest_approach on`, not a thesis setting; blc-cpa's local layer plans the four "
-        f"aircraft together): LoS {case.los('blc-cpa')} / {case.los('sl-ac-cpa')}, smallest "
-        f"{case.min_sep_km('blc-cpa'):.3f} / {case.min_sep_km('sl-ac-cpa'):.3f} km, intrusion "
-        f"{case.intrusion_km('blc-cpa'):.3f} / {case.intrusion_km('sl-ac-cpa'):.3f} km "
-        f"({verdict(cpa_holds)}). Compute {case.doc('blc-cpa')['compute']['total_s']:.2f} s "
-        f"against {case.doc('sl-ac-cpa')['compute']['total_s']:.2f} s.",
+        f"aircraft together): {measured(cpa)} ({verdict(holds(cpa))}). Compute {compute(cpa)}.",
         f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
-        *images(plots(case, ["blc", "sl-ac", "blc-cpa"], ["trajectory", "separation"])),
+        *images(plots(case, ["blc", "blc-margin", "sl-ac-margin"], ["trajectory", "separation"])),
     ]
     return Section("Scenario 6 — four aircraft", lines)
 
 
 def head_on() -> Section:
-    cs = ["blc", "blc-sep", "blc-sep-cpa", "sl-ac"]
+    cs = ["blc", "blc-margin", "blc-sep", "blc-sep-margin", "blc-sep-cpa", "sl-ac", "sl-ac-margin"]
     case = run_case("head_on", cs)
     log = case.logs["blc-sep"]
     right = bool(np.nanmin(log.states[:, 0, 1]) < -1000 and np.nanmax(log.states[:, 1, 1]) > 1000)
-    loses, keeps = case.los("blc") > 0, case.los("blc-sep") == 0
+
+    def kept(c: str) -> str:
+        return (
+            f"smallest {case.min_sep_km(c):.3f} km, {case.los(c)} LoS intervals "
+            f"({verdict(case.los(c) == 0)}); compute {case.doc(c)['compute']['total_s']:.2f} s"
+        )
+
     lines = [
         *compute_table(case, cs),
         "",
         f"- Scenario 7: BLC without local separation loses it: smallest separation "
-        f"{case.min_sep_km('blc'):.2f} km (thesis eq. 33: ~3.05 km) ({verdict(loses)}).",
-        f"- Scenario 8: with separation on both levels it is kept: smallest "
-        f"{case.min_sep_km('blc-sep'):.3f} km against the 9.26 km minimum ({verdict(keeps)})"
+        f"{case.min_sep_km('blc'):.2f} km (thesis eq. 33: ~3.05 km) "
+        f"({verdict(case.los('blc') > 0)}).",
+        f"- Scenario 7 with the thesis's first remedy, eq. 34's margin on the global layer "
+        f"(blc-margin: √((δ + 2·r_s)² + (v·c_r)²) = 14.55 km, `separation 14.6 km`; the local "
+        f"layers stay decentralised): {kept('blc-margin')}.",
+        f"- Scenario 8: with a 5 nm constraint on both levels it is kept: smallest "
+        f"{case.min_sep_km('blc-sep'):.3f} km against the 9.26 km minimum "
+        f"({verdict(case.los('blc-sep') == 0)})"
         + (
             "."
-            if keeps
+            if case.los("blc-sep") == 0
             else ": constraints at the 10 s samples leave a small dip between samples (eq. 31 "
             "is met, but eq. 32 allows √(δ² − (v·c)²) = 9.04 km between them)."
         ),
-        f"- Scenario 8 with the local layer keeping δ also at each interval's closest point of "
-        f"approach (blc-sep-cpa, `closest_approach on`, not a thesis setting): smallest "
-        f"{case.min_sep_km('blc-sep-cpa'):.3f} km, {case.los('blc-sep-cpa')} LoS intervals "
-        f"({verdict(case.los('blc-sep-cpa') == 0)}); compute "
-        f"{case.doc('blc-sep-cpa')['compute']['total_s']:.2f} s against blc-sep's "
+        f"- Scenario 8 with eq. 34's margin on the local layer (blc-sep-margin: √(δ² + (v·c_d)²) "
+        f"= 9.47 km, `separation 9.48 km`): {kept('blc-sep-margin')}, against blc-sep's "
         f"{case.doc('blc-sep')['compute']['total_s']:.2f} s.",
+        f"- Scenario 8 with the local layer keeping δ also at each interval's closest point of "
+        f"approach (blc-sep-cpa, `closest_approach on`, not a thesis setting): "
+        f"{kept('blc-sep-cpa')}.",
+        f"- The baseline SL-AC likewise: {case.min_sep_km('sl-ac'):.3f} km with 5 nm at its 10 s "
+        f"samples; with 9.48 km (sl-ac-margin) {kept('sl-ac-margin')}.",
         f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north) "
         f"({verdict(right)}).",
         "",
-        *images(plots(case, cs, ["trajectory", "separation"])),
+        *images(plots(case, ["blc", "blc-margin", "blc-sep-margin"], ["trajectory", "separation"])),
     ]
     return Section("Scenarios 7 and 8 — head-on", lines)
 

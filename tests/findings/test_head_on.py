@@ -1,8 +1,12 @@
 """Scenarios 7 and 8 (thesis): head-on, no forbidden area. BLC without separation on its local layer
 loses separation (scenario 7); with it (`blc-sep`) it keeps it (scenario 8); the exactly symmetric
 start resolves by both aircraft turning right. Measured between samples, blc-sep comes 1.6 m short
-(a strict xfail below); `blc-sep-cpa`, whose local layer also keeps δ at each interval's closest
-point of approach (`closest_approach on`, not a thesis setting), keeps it.
+(a strict xfail below): its local layer keeps δ only at its 10 s samples, and eq. 32 allows a dip
+between them. Two ways to keep it there: `blc-sep-margin`, the thesis's remedy, whose local layer
+keeps eq. 34's √(δ² + (v·c_d)²) = 9.47 km at its samples (`separation 9.48 km`); and
+`blc-sep-cpa`, whose local layer also keeps δ at each interval's closest point of approach
+(`closest_approach on`, not a thesis setting). With eq. 34's margin on the global layer instead
+(`blc-margin`, 14.6 km), scenario 7's decentralised BLC keeps separation too.
 
 Variant: the first 8 min (an exact prefix of the full run); the aircraft meet at about 350 s.
 """
@@ -17,7 +21,7 @@ from atcctl.sim.run import RunResult
 from tests.findings.variants import fly, variant
 
 EXAMPLE = "head_on.atc"
-NAMES = ("blc", "blc-sep", "blc-sep-cpa")
+NAMES = ("blc", "blc-sep", "blc-sep-cpa", "blc-sep-margin", "blc-margin")
 
 
 @pytest.fixture(scope="module")
@@ -53,12 +57,22 @@ def test_scenario8_blc_with_local_separation_keeps_it(
     assert metrics["min_separation_m"] >= scenario.settings.separation_m
 
 
-def test_scenario8_with_closest_approach_keeps_it(
-    scenario: Scenario, runs: dict[str, RunResult]
+@pytest.mark.parametrize("name", ["blc-sep-margin", "blc-sep-cpa", "blc-margin"])
+def test_separation_kept_between_samples(
+    scenario: Scenario, runs: dict[str, RunResult], name: str
 ) -> None:
-    metrics = runs["blc-sep-cpa"].metrics
+    metrics = runs[name].metrics
     assert metrics["los_events"] == []
     assert metrics["min_separation_m"] >= scenario.settings.separation_m
+
+
+def test_eq34s_margin_costs_no_more_airspace_than_it_asks(
+    scenario: Scenario, runs: dict[str, RunResult]
+) -> None:
+    """The local plans keep 9.48 km at their samples: the plant's minimum lies between 5 nm and
+    that margin (the aircraft do not pass further apart than the margin asks)."""
+    smallest = runs["blc-sep-margin"].metrics["min_separation_m"]
+    assert scenario.settings.separation_m <= smallest <= 9480.0 + 50.0
 
 
 def test_scenario8_local_separation_restores_separation_but_for_a_metre_or_two(

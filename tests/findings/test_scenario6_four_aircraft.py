@@ -1,8 +1,11 @@
 """Scenario 6 (thesis sc. 6): four aircraft from the four compass points around one forbidden area.
 BLC and SL-AC keep them separated and out of the area, within eq. 28's bound. Measured between
-samples, the thesis's configurations lose separation (strict xfails below); the example's `-cpa`
-variants (separation also at each interval's closest point of approach; blc-cpa's local layer plans
-the four aircraft together) keep it.
+samples, the thesis's configurations with a 5 nm constraint lose separation (strict xfails below),
+as the thesis's own analysis predicts (eqs. 31–33). With the thesis's remedy, eq. 34's margin
+kept at the samples (`blc-margin`: the decentralised BLC, its global layer at 29 km;
+`sl-ac-margin`: 11.04 km), they keep it. So do the `-cpa` variants (separation also at each
+interval's closest point of approach, not a thesis setting; blc-cpa's local layer plans the four
+aircraft together).
 
 Variant: the first 12 min (an exact prefix of the full run): every pair has met and every aircraft
 is past the area by about 9 min (the full run's last loss of separation ends at 537 s).
@@ -17,7 +20,7 @@ from atcctl.sim.run import RunResult
 from tests.findings.variants import eq28, eq28_bound, fly, plant_layer, variant
 
 EXAMPLE = "scenario6_four_aircraft.atc"
-NAMES = ("blc", "sl-ac", "blc-cpa", "sl-ac-cpa")
+NAMES = ("blc", "sl-ac", "blc-margin", "sl-ac-margin", "blc-cpa", "sl-ac-cpa")
 
 # measured on this variant and on the full example alike (the variant is a prefix of it)
 SEPARATION = {
@@ -57,7 +60,7 @@ def test_no_intrusion_beyond_eq28(
 @pytest.mark.parametrize(
     "name",
     [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=r)) for n, r in SEPARATION.items()]
-    + ["blc-cpa", "sl-ac-cpa"],
+    + ["blc-margin", "sl-ac-margin", "blc-cpa", "sl-ac-cpa"],
 )
 def test_no_loss_of_separation(scenario: Scenario, runs: dict[str, RunResult], name: str) -> None:
     metrics = runs[name].metrics
