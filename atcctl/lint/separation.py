@@ -9,7 +9,7 @@ from atcctl.diagnostics import CodeInfo, Diagnostic, Severity
 from atcctl.lint import fmt
 from atcctl.lint.common import REL_TOL, exceeds, first_span, grouped, layer_uses, top_speed
 from atcctl.lint.rule import Rule, diagnostic
-from atcctl.model.scenario import Layer, Role, Scenario
+from atcctl.model.scenario import Layer, LayerDef, Role, Scenario
 
 SEPARATION_BETWEEN_SAMPLES = CodeInfo(
     code="W230",
@@ -48,6 +48,19 @@ LOCAL_WITHOUT_SEPARATION = CodeInfo(
         "(δ + 2·r_s with closest_approach on); turn `separation on` in the local layer (the "
         "aircraft are then planned together, scenario 8); or make the setpoint radius small "
         "against the separation minimum. No warning is given when δ_d ≥ δ."
+    ),
+)
+
+CLOSEST_APPROACH_WITHOUT_SEPARATION = CodeInfo(
+    code="W232",
+    name="closest-approach-without-separation",
+    severity=Severity.WARNING,
+    summary="closest_approach on in a layer that does not enforce separation",
+    explanation=(
+        "`closest_approach on` adds separation rows at each interval's closest point of approach, "
+        "so it only acts where the layer keeps aircraft apart: with separation off (explicitly, "
+        "or by default for a local layer or a single aircraft in the layer) it does nothing. Turn "
+        "`separation on` in the layer, or remove closest_approach."
     ),
 )
 
@@ -111,6 +124,19 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
     yield from grouped(findings)
 
 
+def extends(scenario: Scenario, defn: LayerDef, ancestor: str) -> bool:
+    """Whether layer ``defn`` copies the settings of layer ``ancestor`` through ``extends``."""
+    seen = {defn.name}
+    parent = defn.extends
+    while parent is not None and parent not in seen:
+        if parent == ancestor:
+            return True
+        seen.add(parent)
+        found = scenario.layer(parent)
+        parent = found.extends if found is not None else None
+    return False
+
+
 def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
     if len(scenario.aircraft) < 2:
         return
@@ -160,19 +186,49 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
             )
         else:
             closest = f"arbitrarily close ({formula} ≤ 0)"
+        # a margin written in the global layer would reach a local layer that extends it
+        keep_off = (
+            f" (and `separation off` in layer {local.name}, which would inherit it)"
+            if extends(scenario, local.definition, g.name)
+            and "separation" not in local.definition.spans
+            else ""
+        )
         yield diagnostic(
             LOCAL_WITHOUT_SEPARATION,
             f"controller {blc.name}: local layer {local.name} does not enforce separation, so "
             f"aircraft may come {closest}",
             span,
             f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, g))} in layer {g.name} "
-            f"(eq. 34), or turn `separation on` in layer {local.name}: the aircraft are then "
-            "planned together on the local level too (the thesis's scenario 8)",
+            f"(eq. 34){keep_off}, or turn `separation on` in layer {local.name}: the aircraft "
+            "are then planned together on the local level too (the thesis's scenario 8)",
             [between],
         )
+
+
+def check_closest_approach_use(scenario: Scenario) -> Iterator[Diagnostic]:
+    findings = []
+    for use in layer_uses(scenario):
+        layer = use.layer
+        if not layer.closest_approach or (layer.separation and len(scenario.aircraft) > 1):
+            continue
+        if len(scenario.aircraft) < 2:
+            why = "there is only one aircraft"
+        elif "separation" in layer.definition.spans:
+            why = "the layer has separation off"
+        else:
+            why = f"the layer has separation off (the default for a {layer.role} layer)"
+        found = diagnostic(
+            CLOSEST_APPROACH_WITHOUT_SEPARATION,
+            f"layer {layer.name} has closest_approach on, which does nothing here: {why}",
+            layer.span_of("closest_approach"),
+            f"turn `separation on` in layer {layer.name}, or remove closest_approach",
+        )
+        findings.append((found, use.controller_name))
+    yield from grouped(findings)
 
 
 RULES = (
     Rule(SEPARATION_BETWEEN_SAMPLES, check_separation_sampling),
     Rule(LOCAL_WITHOUT_SEPARATION, check_local_separation),
+    Rule(CLOSEST_APPROACH_WITHOUT_SEPARATION, check_closest_approach_use),
 )

@@ -2,10 +2,11 @@ from __future__ import annotations
 
 import dataclasses
 
-from atcctl.diagnostics import Severity
+from atcctl.check import check_source
+from atcctl.diagnostics import Diagnostic, Severity
 from atcctl.lint.separation import check_local_separation, check_separation_sampling
 from atcctl.model.scenario import Aircraft, LayerDef
-from tests.lint.conftest import Builder, layer_def
+from tests.lint.conftest import Builder, layer_def, only
 
 
 def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
@@ -189,3 +190,72 @@ def test_local_without_separation_under_a_closest_approach_global_layer(build: B
     rough = own_minimum(rough, 13_260.0)
     blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
     assert not list(check_local_separation(build.scenario(two_head_on(build), [], [blc])))
+
+
+def lint_text(text: str) -> list[Diagnostic]:
+    report = check_source(text, "t.atc")
+    assert report.scenario is not None
+    return list(report.diagnostics)
+
+
+HEAD_ON = (
+    "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s  destination (140, 0) km }\n"
+    "aircraft AC2 { position (140, 0) km  heading -90 deg  speed 200 m/s  destination (0, 0) km }\n"
+)
+ROUGH = "layer rough { period 20 s  horizon 12  speed 200 m/s  turn ±0.5 deg/s }\n"
+BLC = "controller blc { global rough  local detailed  setpoints { count 2  radius 1 km } }\n"
+
+
+def test_closest_approach_where_separation_is_off_does_nothing() -> None:
+    defaulted = lint_text(
+        HEAD_ON + ROUGH + "layer detailed extends rough { period 10 s  horizon 4"
+        "  closest_approach on }\n" + BLC
+    )
+    [found] = only(defaulted, "W232")
+    assert found.message == (
+        "layer detailed has closest_approach on, which does nothing here: the layer has "
+        "separation off (the default for a local layer)"
+    )
+    assert found.span is not None and (found.span.line, found.span.column) == (4, 56)
+    written = lint_text(
+        HEAD_ON
+        + ROUGH.replace("}", "separation off  closest_approach on }")
+        + "controller sl { layer rough }\n"
+    )
+    assert only(written, "W232")[0].message.endswith("the layer has separation off")
+    alone = lint_text(
+        HEAD_ON.splitlines(keepends=True)[0]
+        + ROUGH.replace("}", "closest_approach on }")
+        + "controller sl { layer rough }\n"
+    )
+    assert only(alone, "W232")[0].message.endswith("there is only one aircraft")
+    coupled = lint_text(
+        HEAD_ON + ROUGH + "layer detailed extends rough { period 10 s  horizon 4"
+        "  separation on  closest_approach on }\n" + BLC
+    )
+    assert not only(coupled, "W232")
+
+
+def test_the_margin_hint_warns_of_a_local_layer_that_would_inherit_it() -> None:
+    inherits = lint_text(
+        HEAD_ON + ROUGH + "layer detailed extends rough { period 10 s  horizon 4 }\n" + BLC
+    )
+    [found] = only(inherits, "W231")
+    assert found.hint is not None and found.hint.startswith(
+        "set separation 12.0 km in layer rough (eq. 34) (and `separation off` in layer detailed, "
+        "which would inherit it), or"
+    )
+    # the hint followed: the local layer stays decentralised and W231 is not given
+    followed = lint_text(
+        HEAD_ON
+        + ROUGH.replace("}", "separation 12 km }")
+        + "layer detailed extends rough { period 10 s  horizon 4  separation off }\n"
+        + BLC
+    )
+    assert not only(followed, "W231") and not only(followed, "W230")
+    own = lint_text(
+        HEAD_ON + ROUGH + "layer detailed { period 10 s  horizon 4  speed 200 m/s"
+        "  turn ±0.5 deg/s }\n" + BLC
+    )
+    [found] = only(own, "W231")
+    assert found.hint is not None and "which would inherit it" not in found.hint
