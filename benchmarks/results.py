@@ -167,6 +167,7 @@ def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
         for k, t_ms in enumerate(doc["times_ms"]):
             if start_ms <= t_ms <= end_ms:
                 in_force[t_ms] = doc["positions"][0][k]
+    assert len(path) > 1 and in_force, f"no plant path or setpoints in {start_ms}..{end_ms} ms"
     setpoints = np.array(list(in_force.values()))
     return (
         float(np.max(np.abs((path - path[0]) @ normal))),
@@ -306,7 +307,7 @@ def scenario3() -> Section:
     # between area1 (passed at about 950 s) and area2 (reached at 2700 s): a straight shortest path
     bow_final, asked_final = bow(case.logs["blc-feedback"], 1_200_000, 2_700_000)
     bow_next, asked_next = bow(case.logs["blc"], 1_200_000, 2_700_000)
-    holds_next = bow_next <= asked_next < bow_final - 1000.0
+    holds_next = bow_next <= asked_next and bow_final > asked_final + 1000.0
     lines = [
         *compute_table(case, cs),
         "",
@@ -493,9 +494,10 @@ def scenario6() -> Section:
             if holds(thesis)
             else ": the losses happen between samples, as the thesis's own analysis predicts "
             "(its scenario 7): BLC's global plan at 120 s samples can pass a head-on pair "
-            "through each other (eq. 32 gives δ_r = 0) and its decentralised local layers may use "
-            "their 3.5 km setpoint circles (eq. 33, lint W231); SL-AC's 30 s period exceeds eq. "
-            "31's 23 s (lint W230). Lint computes the margins above."
+            "through each other (v·c_r = 24 km > δ: eq. 32 has no real δ_r) and its "
+            "decentralised local layers may use their 3.5 km setpoint circles (eq. 33, lint "
+            "W231); SL-AC's 30 s period exceeds eq. 31's 23 s (lint W230). Lint computes the "
+            "margins above."
         ),
         f"- With separation kept also at each interval's closest point of approach "
         f"(`closest_approach on`, not a thesis setting; blc-cpa's local layer plans the four "

@@ -9,7 +9,7 @@ from atcctl.diagnostics import CodeInfo, Diagnostic, Severity
 from atcctl.lint import fmt
 from atcctl.lint.common import REL_TOL, exceeds, first_span, grouped, layer_uses, top_speed
 from atcctl.lint.rule import Rule, diagnostic
-from atcctl.model.scenario import Layer, LayerDef, Role, Scenario
+from atcctl.model.scenario import BiLevel, Layer, LayerDef, Role, Scenario
 
 SEPARATION_BETWEEN_SAMPLES = CodeInfo(
     code="W230",
@@ -21,14 +21,17 @@ SEPARATION_BETWEEN_SAMPLES = CodeInfo(
         "aircraft flying head-on close at 2·v_max, so between samples they can come closer "
         "unless c ≤ δ/(2·v_max) (eq. 31; the thesis: 5 nm at 200 m/s gives 23 s); even then a "
         "pair can dip to √(δ² − (v_max·c)²) between samples (eq. 32). To hold δ with a longer "
-        "period the constraint needs the margin of eq. 34, √((δ + 2·r_s)² + (v_max·c)²), where "
-        "r_s is the setpoint radius when the layer is a bi-level controller's global layer (the "
-        "local plans may use it) and 0 otherwise: write it as the layer's own minimum, "
-        "`separation 14.6 km`. A layer with its own minimum is judged against eq. 34 whatever "
-        "its period. Otherwise shorten the period, enforce separation in a faster layer (a local "
+        "period the constraint needs the margin of eq. 34 with r_s = 0, √(δ² + (v_max·c)²): "
+        "write it as the layer's own minimum, `separation 11.04 km`. A layer whose own minimum "
+        "is above δ is judged against eq. 34 whatever its period; one below δ is always "
+        "reported. Otherwise shorten the period, enforce separation in a faster layer (a local "
         "layer with separation on, as in the thesis's scenario 8), or set `closest_approach on` "
         "in the layer: it then also keeps its minimum at each interval's closest point of "
-        "approach on the predicted paths (not a thesis setting; this warning is then not given)."
+        "approach on the predicted paths (not a thesis setting). A bi-level controller's global "
+        "layer is judged with r_s, its setpoint radius (the local plans may use their circles: "
+        "√((δ + 2·r_s)² + (v_max·c)²), and δ + 2·r_s with closest_approach on), and not at all "
+        "when its local layer has separation on: the plant flies the local plans, which then "
+        "keep separation themselves."
     ),
 )
 
@@ -82,17 +85,36 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
     for use in layer_uses(scenario):
         layer = use.layer
         v = top_speed(layer)
-        if not layer.separation or layer.closest_approach or v <= 0:
+        if not layer.separation or v <= 0:
             continue
-        r_s = use.setpoints.radius_m if use.setpoints and layer.role is Role.GLOBAL else 0.0
+        r_s = 0.0
+        if isinstance(use.controller, BiLevel) and layer.role is Role.GLOBAL:
+            if use.controller.local_layer.separation:
+                continue  # the plant flies the local plans, and they keep separation themselves
+            r_s = use.controller.setpoints.radius_m  # the local plans may use their circles
+        own = layer.separation_m
+        inherit = inheritance_note(scenario, layer)
+        if own is not None and own < delta * (1.0 - REL_TOL):
+            found = diagnostic(
+                SEPARATION_BETWEEN_SAMPLES,
+                f"layer {layer.name} keeps only {fmt.km(own)}, less than the "
+                f"{fmt.km(delta)} separation minimum the runs are measured against",
+                layer.span_of("separation"),
+                f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, layer))} in layer "
+                f"{layer.name} (eq. 34){inherit}, or separation on",
+            )
+            findings.append((found, use.controller_name))
+            continue
+        if layer.closest_approach:
+            continue  # it keeps its minimum between samples too; W231 adds the circles, if any
         needed = eq34_margin(delta, r_s, layer)
         margin = f"eq. 34 with r_s = {fmt.km(r_s)}" if r_s else "eq. 34"
         fixes = (
-            f"set separation {fmt.km_ceil(needed)} in layer {layer.name}, shorten its period, "
+            f"set separation {fmt.km_ceil(needed)} in layer {layer.name}{inherit}, "
             "enforce separation in a faster layer, or set closest_approach on"
         )
-        own = layer.separation_m
-        if own is not None:
+        if own is not None and own > delta * (1.0 + REL_TOL):
+            # a margin: judged against eq. 34 whatever the period
             if own >= needed * (1.0 - REL_TOL):
                 continue
             between = math.sqrt(max(own**2 - (v * layer.period_s) ** 2, 0.0))  # eq. 32
@@ -103,7 +125,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
                 f"{fmt.speed(v)} may close to {fmt.km(between)} (eq. 32); holding "
                 f"{fmt.km(delta)} needs {fmt.km(needed)} ({margin})",
                 layer.span_of("separation"),
-                fixes,
+                fixes.replace(", enforce separation in a faster layer", ", shorten its period"),
             )
             findings.append((found, use.controller_name))
             continue
@@ -118,10 +140,30 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             f"{fmt.km(needed)} constraint ({margin})",
             layer.span_of("period"),
             f"shorten the period of layer {layer.name} to at most "
-            f"{fmt.seconds_floor(bound_s)}, " + fixes.replace(", shorten its period", ""),
+            f"{fmt.seconds_floor(bound_s)}, " + fixes,
         )
         findings.append((found, use.controller_name))
     yield from grouped(findings)
+
+
+def inheritance_note(scenario: Scenario, layer: Layer) -> str:
+    """A hint's warning that a separation written in ``layer`` reaches the layers that extend it
+    without setting their own (a local layer among them would then plan the aircraft together)."""
+    heirs = [
+        other.name
+        for other in scenario.layers
+        if extends(scenario, other, layer.name)
+        and other.spans.get("separation") in (None, layer.definition.spans.get("separation"))
+    ]
+    if not heirs:
+        return ""
+    names = ", ".join(heirs)
+    them = "it" if len(heirs) == 1 else "them"
+    return (
+        f" (layer{'s' if len(heirs) > 1 else ''} {names} extend{'' if len(heirs) > 1 else 's'} "
+        f"it and would inherit the value: write separation in {them} too, or put the margin in "
+        f"a new layer that extends {layer.name})"
+    )
 
 
 def extends(scenario: Scenario, defn: LayerDef, ancestor: str) -> bool:
@@ -186,20 +228,14 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
             )
         else:
             closest = f"arbitrarily close ({formula} ≤ 0)"
-        # a margin written in the global layer would reach a local layer that extends it
-        keep_off = (
-            f" (and `separation off` in layer {local.name}, which would inherit it)"
-            if extends(scenario, local.definition, g.name)
-            and "separation" not in local.definition.spans
-            else ""
-        )
         yield diagnostic(
             LOCAL_WITHOUT_SEPARATION,
             f"controller {blc.name}: local layer {local.name} does not enforce separation, so "
             f"aircraft may come {closest}",
             span,
             f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, g))} in layer {g.name} "
-            f"(eq. 34){keep_off}, or turn `separation on` in layer {local.name}: the aircraft "
+            f"(eq. 34){inheritance_note(scenario, g)}, or turn `separation on` in layer "
+            f"{local.name}: the aircraft "
             "are then planned together on the local level too (the thesis's scenario 8)",
             [between],
         )

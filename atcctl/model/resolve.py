@@ -75,7 +75,9 @@ def derive_controller(scenario: Scenario, name: str) -> Controller | None:
     if name == "blc":
         return replace(blc, name="blc", derived_from=blc.name)
     if name == "sl-rc":
-        layer = replace(blc.global_layer, role=Role.SINGLE)
+        # without the global layer's own separation minimum: a margin there is for the local
+        # plans' setpoint circles (eq. 34), which a single-level controller does not have
+        layer = replace(blc.global_layer, role=Role.SINGLE, separation_m=None)
     elif name == "sl-dc":
         # the local layer as the bi-level controller uses it (its horizon and its separation
         # setting, off by default), only without setpoints
@@ -84,7 +86,12 @@ def derive_controller(scenario: Scenario, name: str) -> Controller | None:
         c_d = blc.local_layer.period_ms
         n_a = blc.global_layer.horizon * blc.global_layer.period_ms // c_d
         accurate = replace(
-            g, name=f"{g.name}@{c_d / 1000:g}s", period_ms=c_d, horizon=n_a, lookahead_ms=None
+            g,
+            name=f"{g.name}@{c_d / 1000:g}s",
+            period_ms=c_d,
+            horizon=n_a,
+            lookahead_ms=None,
+            separation_m=None,  # as for sl-rc; the eq. 29 reference is the thesis's SL-AC
         )
         layer = resolve_layer(accurate, Role.SINGLE, n_aircraft)
     return SingleLevel(name=name, layer=layer, derived_from=blc.name, span=blc.span)

@@ -378,3 +378,23 @@ def test_a_bad_layer_separation_is_an_error(value: str, code: str, says: str) ->
     )
     assert [c for c, _ in found] == [code]
     assert says in found[0][1]
+
+
+def test_derived_single_level_controllers_drop_the_global_layers_margin() -> None:
+    """A global layer's own minimum pads for the local plans' setpoint circles (eq. 34): the
+    derived SL-AC and SL-RC, which have none, keep the scenario's δ, as the thesis's do."""
+    s = from_text(
+        "aircraft A { position (0, 0) km heading 90 deg speed 200 m/s destination (99, 0) km }\n"
+        "aircraft B { position (0, 50) km heading 90 deg speed 200 m/s destination (99, 50) km }\n"
+        "layer r { period 30 s horizon 8 speed 200 m/s turn ±0.5 deg/s separation 14.6 km }\n"
+        "layer d { period 10 s speed 200 m/s turn ±0.5 deg/s separation 9.48 km }\n"
+        "controller mine { global r local d setpoints { count 2 radius 2 km } }\n"
+    )
+    for name in ("sl-ac", "sl-rc"):
+        spec = derive_controller(s, name)
+        assert isinstance(spec, SingleLevel)
+        assert (spec.layer.separation, spec.layer.separation_m) == (True, None), name
+    sl_dc = derive_controller(s, "sl-dc")  # the local layer's own minimum is for its own period
+    assert isinstance(sl_dc, SingleLevel) and sl_dc.layer.separation_m == 9480.0
+    blc = derive_controller(s, "blc")
+    assert isinstance(blc, BiLevel) and blc.global_layer.separation_m == 14_600.0

@@ -20,8 +20,8 @@ def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
         "(eq. 31): aircraft can lose separation between samples; holding 9.26 km would need a "
         "14.6 km constraint (eq. 34 with r_s = 2.00 km)"
     )
-    # Shared by blc and blc-sep with the same setpoint radius: one diagnostic.
-    assert found.notes == ("in controllers blc, blc-sep",)
+    # blc only: blc-sep's local layer keeps separation itself, and the plant flies its plans
+    assert found.notes == ("in controller blc",)
     assert found.hint == (
         "shorten the period of layer rough to at most 23.1 s, set separation 14.6 km in layer "
         "rough, enforce separation in a faster layer, or set closest_approach on"
@@ -242,8 +242,9 @@ def test_the_margin_hint_warns_of_a_local_layer_that_would_inherit_it() -> None:
     )
     [found] = only(inherits, "W231")
     assert found.hint is not None and found.hint.startswith(
-        "set separation 12.0 km in layer rough (eq. 34) (and `separation off` in layer detailed, "
-        "which would inherit it), or"
+        "set separation 12.0 km in layer rough (eq. 34) (layer detailed extends it and would "
+        "inherit the value: write separation in it too, or put the margin in a new layer that "
+        "extends rough), or"
     )
     # the hint followed: the local layer stays decentralised and W231 is not given
     followed = lint_text(
@@ -259,3 +260,52 @@ def test_the_margin_hint_warns_of_a_local_layer_that_would_inherit_it() -> None:
     )
     [found] = only(own, "W231")
     assert found.hint is not None and "which would inherit it" not in found.hint
+
+
+def test_a_minimum_below_delta_is_reported_even_with_closest_approach(build: Builder) -> None:
+    fast = own_minimum(build.layer("fast", 10, 8, separation=True), 5_000.0)
+    for layer in (fast, dataclasses.replace(fast, closest_approach=True)):
+        scenario = build.scenario(two_head_on(build), [], [build.single("sl", layer, 2)])
+        [found] = check_separation_sampling(scenario)
+        assert found.message == (
+            "layer fast keeps only 5.00 km, less than the 9.26 km separation minimum the runs "
+            "are measured against"
+        )
+        assert found.hint is not None and found.hint.endswith(
+            "in layer fast (eq. 34), or separation on"
+        )
+
+
+def test_delta_written_out_is_judged_like_separation_on(build: Builder) -> None:
+    # `separation 5 nm` is the scenario's δ: eq. 31's period test, as for `separation on`
+    for period_s, warned in ((10, False), (30, True)):
+        layer = own_minimum(build.layer("l", period_s, 8, separation=True), 5 * 1852.0)
+        scenario = build.scenario(two_head_on(build), [], [build.single("sl", layer, 2)])
+        assert bool(list(check_separation_sampling(scenario))) is warned
+
+
+def test_a_global_layer_over_a_separating_local_layer_is_not_judged(build: Builder) -> None:
+    rough = build.layer("rough", 30, 8, separation=True)
+    local = build.layer("local", 10, None, separation=True)
+    blc = build.bilevel("blc", rough, local, radius_km=2, n_aircraft=2)
+    assert not list(check_separation_sampling(build.scenario(two_head_on(build), [], [blc])))
+
+
+def test_the_w230_hint_names_the_layers_that_would_inherit_the_margin() -> None:
+    found = lint_text(
+        HEAD_ON
+        + ROUGH.replace("20 s", "30 s")
+        + "layer fine extends rough { period 10 s }\n"
+        + "layer own extends rough { period 10 s  separation on }\n"
+        + "controller sl { layer rough }\ncontroller f { layer fine }\ncontroller o { layer own }\n"
+    )
+    [w230] = only(found, "W230")
+    assert (
+        w230.hint is not None
+        and (
+            "set separation 11.1 km in layer rough (layer fine extends it and would inherit the "
+            "value: write separation in it too, or put the margin in a new layer that extends "
+            "rough)"
+        )
+        in w230.hint
+    )
