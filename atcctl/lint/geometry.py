@@ -52,7 +52,9 @@ CLOSE_START = CodeInfo(
         "(eq. 11). Two aircraft that start closer are in loss of separation from time zero: a "
         "layer with separation on starts infeasible, and the metrics count a loss-of-separation "
         "interval the controller could not have avoided. Move the aircraft apart, or lower the "
-        "separation minimum if that is what the study means."
+        "separation minimum if that is what the study means. Likewise for a layer that keeps a "
+        "larger minimum of its own (`separation 29 km`): aircraft that start closer than it make "
+        "its first solves infeasible, and the solver relaxes the constraint (elastic mode)."
     ),
 )
 
@@ -128,10 +130,30 @@ def check_close_start(scenario: Scenario) -> Iterator[Diagnostic]:
     if len(aircraft) > MAX_AIRCRAFT:
         return
     minimum = scenario.settings.separation_m
+    # layers that keep a larger minimum of their own (`separation 29 km`), by name
+    margins = {
+        use.layer.name: (use.layer.separation_m, use.layer)
+        for use in layer_uses(scenario)
+        if use.layer.separation and (use.layer.separation_m or 0.0) > minimum
+    }
     for j, later in enumerate(aircraft):
         for earlier in aircraft[:j]:
             distance = earlier.position.distance_to(later.position)
             if minimum - distance <= REL_TOL * minimum:
+                for name, (own, layer) in margins.items():
+                    assert own is not None
+                    if own - distance <= REL_TOL * own:
+                        continue
+                    yield diagnostic(
+                        CLOSE_START,
+                        f"{earlier.name} and {later.name} start {fmt.km(distance)} apart, closer "
+                        f"than the {fmt.km(own)} that layer {name} keeps: its first solves "
+                        "cannot meet it and relax it (elastic mode)",
+                        first_span(later.spans.get("position"), later.span),
+                        f"start {later.name} at least {fmt.km(own)} from {earlier.name}, or "
+                        f"lower the separation of layer {name}",
+                        [f"layer {name} sets it at {fmt.where(layer.span_of('separation'))}"],
+                    )
                 continue
             yield diagnostic(
                 CLOSE_START,

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 from atcctl.diagnostics import Severity
 from atcctl.lint import fmt
 from atcctl.lint.geometry import (
@@ -121,3 +123,23 @@ def test_initial_speed_checked_per_layer_of_a_bilevel_controller(build: Builder)
     blc = build.bilevel("blc", rough, detailed, radius_km=7.65)
     [found] = check_speed_bounds(build.scenario([ac], [], [blc]))
     assert "layer rough" in found.message
+
+
+def test_aircraft_start_closer_than_a_layers_own_minimum(build: Builder) -> None:
+    ac1 = build.aircraft("AC1", (0, 0))
+    ac2 = build.aircraft("AC2", (15, 0))
+    wide = dataclasses.replace(build.layer("wide", 30, 8, separation=True), separation_m=29_000.0)
+    narrow = dataclasses.replace(
+        build.layer("narrow", 30, 8, separation=True), separation_m=12_000.0
+    )
+    scenario = build.scenario(
+        [ac1, ac2], [], [build.single("w", wide, 2), build.single("n", narrow, 2)]
+    )
+    [found] = check_close_start(scenario)
+    assert found.message == (
+        "AC1 and AC2 start 15.0 km apart, closer than the 29.0 km that layer wide keeps: its "
+        "first solves cannot meet it and relax it (elastic mode)"
+    )
+    assert (
+        found.hint == "start AC2 at least 29.0 km from AC1, or lower the separation of layer wide"
+    )
