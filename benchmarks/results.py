@@ -358,7 +358,17 @@ def scenario4() -> Section:
         ]
         return float(np.median(values)) if values else math.nan
 
+    def spread(k: int) -> float:
+        """How far the repeats' reductions at point k lie apart: this run's noise there."""
+        values = [
+            doc["reduction_vs_sl_ac"]
+            for sw in sweeps
+            if (doc := sw.points[k].result) is not None and doc["reduction_vs_sl_ac"] is not None
+        ]
+        return float(np.ptp(values)) if values else math.nan
+
     medians = [median_reduction(k) for k in range(len(result.points))]
+    spreads = [spread(k) for k in range(len(result.points))]
     sweep_plot(result, OUT / f"{name}.sweep.png", "Scenario 4: BLC against SL-AC over c_r")
     rows = [
         "| c_r | N_r | N_d | BLC total | global mean / max | local mean / max | reduction "
@@ -386,11 +396,12 @@ def scenario4() -> Section:
     (ref,) = [r.result for r in result.references.values() if r.result is not None]
     layers = ref["compute"]["layers"]
     best = int(np.nanargmax(reductions))
-    # an interior best that stands out from both ends by more than the noise
-    u_shape = (
-        0 < best < len(reductions) - 1
-        and reductions[best] - max(reductions[0], reductions[-1]) > NOISE
-    )
+    # an interior best that stands out from both ends by more than the repeats' spread there
+    # (and than the machine's typical noise)
+    ends = (0, len(reductions) - 1)
+    margin = min(reductions[best] - reductions[e] for e in ends) if best not in ends else 0.0
+    noise = max(NOISE, *(max(spreads[best], spreads[e]) for e in ends))
+    u_shape = best not in ends and margin > noise
     lines = [
         *rows,
         "",
@@ -406,12 +417,14 @@ def scenario4() -> Section:
         f"- The U-shaped compute curve of fig. 27: the largest reduction is at c_r = "
         f"{result.points[best].point.settings[0][1]} s ({verdict(u_shape)}: "
         + (
-            "an interior minimum of BLC's compute, clear of the noise)."
+            f"an interior minimum of BLC's compute, {100 * margin:.0f} points above both ends, "
+            f"more than the {100 * noise:.0f} points the repeats spread)."
             if u_shape
             else f"the reductions span {100 * (np.nanmax(reductions) - np.nanmin(reductions)):.0f}"
-            " percentage points, about this machine's run-to-run noise: our per-solve cost barely"
-            " grows with the horizon, so neither the long global horizon at small c_r nor the "
-            "long local one at large c_r costs much more)."
+            f" percentage points, and the best stands {100 * margin:.0f} points above the ends "
+            f"where the repeats spread by up to {100 * noise:.0f}: about this machine's noise. Our "
+            "per-solve cost barely grows with the horizon, so neither the long global horizon at "
+            "small c_r nor the long local one at large c_r costs much more)."
         ),
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
         f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
