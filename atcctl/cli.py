@@ -19,7 +19,9 @@ from atcctl.cli_common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_USAGE,
+    check_picture,
     consoles,
+    ensure_directory,
     no_such_controller,
 )
 from atcctl.cli_sweep import sweep_command
@@ -202,17 +204,6 @@ def _controller(scenario: Scenario, name: str | None, err: Console) -> Controlle
     return spec
 
 
-def _directory(path: Path, what: str, err: Console) -> None:
-    """Make sure ``path`` is (or can be) a directory before anything runs."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        err.print(
-            f"[bold red]error[/bold red]: {what} '{path}' cannot be a directory: {e.strerror or e}"
-        )
-        raise typer.Exit(EXIT_USAGE) from None
-
-
 def _writable(path: Path, err: Console) -> None:
     """Make sure the log ``path`` can be written before the run starts, not after it."""
     if path.is_dir():
@@ -221,7 +212,7 @@ def _writable(path: Path, err: Console) -> None:
             "e.g. runs/x.mcap"
         )
         raise typer.Exit(EXIT_USAGE)
-    _directory(path.parent, "the log's directory", err)
+    ensure_directory(path.parent, "the log's directory", err)
     try:
         with path.open("ab"):
             pass
@@ -328,9 +319,9 @@ def compare(
     if len({spec.name for spec in specs}) < len(specs):
         err.print("error: --controllers names a controller twice; each gets one log")
         raise typer.Exit(EXIT_USAGE)
-    _directory(out, "--out", err)
+    ensure_directory(out, "--out", err)
     if plots is not None:
-        _directory(plots, "--plots", err)
+        ensure_directory(plots, "--plots", err)
     results = []
     logs: list[Path] = []
     interrupted = False
@@ -453,6 +444,7 @@ def plot_command(
     except ValueError as e:
         err.print(f"[bold red]error[/bold red]: {e}")
         raise typer.Exit(EXIT_USAGE) from None
+    check_picture(out, err)
     runs = []
     for log in logs:
         runs.append(_read(log, err))
@@ -462,11 +454,13 @@ def plot_command(
         f"{r.controller} ({log.name})" if names.count(r.controller) > 1 else r.controller
         for r, log in zip(runs, logs, strict=True)
     ]
-    out.parent.mkdir(parents=True, exist_ok=True)
     try:
         plot(kind, runs, out, labels)
     except ValueError as e:
         err.print(f"[bold red]error[/bold red]: cannot draw a {kind} plot: {e}")
+        raise typer.Exit(EXIT_USAGE) from None
+    except OSError as e:
+        err.print(f"[bold red]error[/bold red]: cannot write '{out}': {e.strerror or e}")
         raise typer.Exit(EXIT_USAGE) from None
     stdout.print(f"plot: {out}")
 

@@ -3,6 +3,9 @@ the message for a controller the file does not have."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import typer
 from rich.console import Console
 
 from atcctl.diagnostics import did_you_mean
@@ -34,3 +37,26 @@ def no_such_controller(scenario: Scenario, name: str) -> str:
         + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
         + ")"
     )
+
+
+def ensure_directory(path: Path, what: str, err: Console) -> None:
+    """Make sure ``path`` is (or can be) a directory before anything runs."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        err.print(
+            f"[bold red]error[/bold red]: {what} '{path}' cannot be a directory: {e.strerror or e}"
+        )
+        raise typer.Exit(EXIT_USAGE) from None
+
+
+def check_picture(path: Path, err: Console) -> None:
+    """Make sure the picture ``path`` can be written (its directory, not a directory itself)
+    before the work that draws it starts."""
+    if path.is_dir():
+        err.print(
+            f"[bold red]error[/bold red]: '{path}' is a directory; give a file name, e.g. "
+            f"{path / 'plot.png'}"
+        )
+        raise typer.Exit(EXIT_USAGE)
+    ensure_directory(path.parent, "the picture's directory", err)

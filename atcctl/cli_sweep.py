@@ -19,6 +19,7 @@ from atcctl.cli_common import (
     EXIT_OK,
     EXIT_USAGE,
     consoles,
+    ensure_directory,
     no_such_controller,
 )
 from atcctl.diagnostics import did_you_mean, summary_line
@@ -111,7 +112,9 @@ def sweep_command(
                 err.print(render(d, sources))
     if bad:
         raise _fail(err, "some points of the grid do not compile; nothing was run", EXIT_ERRORS)
-    out.mkdir(parents=True, exist_ok=True)
+    ensure_directory(out, "--out", err)
+    if plots is not None:
+        ensure_directory(plots, "--plots", err)
     n_points = len(grid(axes))
     with Progress(
         TextColumn("[bold]{task.description}"),
@@ -144,9 +147,12 @@ def sweep_command(
     if plots is not None:
         from atcctl.report.sweep_plot import sweep_plot
 
-        plots.mkdir(parents=True, exist_ok=True)
         target = plots / f"{file.stem}.sweep.png"
-        sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
+        try:
+            sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
+        except OSError as e:  # the results are printed and the logs kept: only the plot is lost
+            err.print(f"[bold red]error[/bold red]: cannot write '{target}': {e.strerror or e}")
+            raise typer.Exit(EXIT_USAGE) from None
         err.print(f"plot: {target}")
     raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_ERRORS if failed else EXIT_OK)
 

@@ -170,3 +170,28 @@ def test_sweep_usage_errors(tmp_path: Path) -> None:
     assert repeated.exit_code == 2 and "repeats a value" in repeated.output
     jobs = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "-j", "0"])
     assert jobs.exit_code == 2 and "--jobs must be at least 1" in jobs.output
+
+
+def test_sweep_output_directories_are_checked_before_anything_runs(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    (tmp_path / "afile").write_text("")
+    runner = CliRunner()
+    for option in ("--out", "--plots"):
+        result = runner.invoke(
+            app,
+            [
+                "sweep",
+                str(f),
+                "-c",
+                "blc",
+                "--set",
+                "rough.period=60",
+                option,
+                str(tmp_path / "afile"),
+            ],
+        )
+        assert result.exit_code == 2, result.output
+        assert f"{option} '{tmp_path / 'afile'}' cannot be a directory" in result.output
+        assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert not list(tmp_path.glob("**/*.mcap"))  # nothing ran

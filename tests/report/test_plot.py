@@ -354,3 +354,20 @@ def test_compare_plots(source: str, kinds: tuple[str, ...], tmp_path: Path) -> N
     for path in expected:
         assert f"plot: {path}" in result.stdout
         check_picture(path, min_height=300)
+
+
+def test_plot_output_that_cannot_be_written_is_a_usage_error(
+    logs: dict[str, Path], tmp_path: Path
+) -> None:
+    (tmp_path / "afile").write_text("")
+    (tmp_path / "adir.png").mkdir()
+    blc = str(logs["obstacle.blc"])
+    under_a_file = invoke("plot", blc, "-o", str(tmp_path / "afile" / "x.png"))
+    assert under_a_file.exit_code == 2, under_a_file.output
+    assert "the picture's directory" in under_a_file.stderr and "cannot be a directory" in (
+        under_a_file.stderr
+    )
+    a_directory = invoke("plot", blc, "-o", str(tmp_path / "adir.png"))
+    assert a_directory.exit_code == 2, a_directory.output
+    assert "is a directory; give a file name" in a_directory.stderr
+    assert "Traceback" not in under_a_file.output + a_directory.output
