@@ -136,21 +136,26 @@ def turning_deg(log: LoggedRun) -> float:
     return float(np.sum(beta * dt[:, None]))
 
 
-def level_disagreement(log: LoggedRun) -> float:
-    """Share of global periods in which the global plan's first acceleration and the mean
-    acceleration the local layer applied over that period have opposite signs (both > 0.01)."""
+ASKED = 0.01  # m/s²: a smaller planned acceleration is holding the speed
+
+
+def level_disagreement(log: LoggedRun) -> tuple[int, int]:
+    """(global periods in which the local layer did not follow the speed change the global plan
+    asked for, periods in which the global plan asked for one). The global plan asks when its
+    first acceleration is more than ASKED; the local layer follows when its mean applied
+    acceleration over the period goes the same way by at least half as much."""
     globals_ = [p for p in log.plans if p["role"] == "global"]
     times = log.plant_times_ms
-    opposite = counted = 0
+    asked = ignored = 0
     for a, b in itertools.pairwise(globals_):
         planned = np.asarray(a["inputs"], dtype=float)[:, 0, 0]
         inside = (times >= a["t_ms"]) & (times < b["t_ms"])
         applied = np.nanmean(log.inputs[inside, :, 0], axis=0)
         for p, q in zip(planned, applied, strict=True):
-            if abs(p) > 0.01 and abs(q) > 0.01:
-                counted += 1
-                opposite += int(np.sign(p) != np.sign(q))
-    return opposite / counted if counted else 0.0
+            if abs(p) > ASKED:
+                asked += 1
+                ignored += int(q * np.sign(p) < abs(p) / 2)
+    return ignored, asked
 
 
 def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
@@ -301,8 +306,12 @@ def scenario2() -> Section:
 def scenario3() -> Section:
     cs = ["blc", "blc-feedback", "blc-open", "blc-wide", "blc-open-wide", "sl-ac"]
     case = run_case("scenario3_feedback", cs)
-    wide, narrow = (level_disagreement(case.logs["blc-wide"]), level_disagreement(case.logs["blc"]))
-    holds_wide = wide > narrow
+    (wide, wide_asked), (narrow, narrow_asked) = (
+        level_disagreement(case.logs["blc-wide"]),
+        level_disagreement(case.logs["blc"]),
+    )
+    periods = len([p for p in case.logs["blc"].plans if p["role"] == "global"]) - 1
+    holds_wide = wide_asked > 0 and wide >= wide_asked / 2 and narrow == 0
     curve_final, curve_next = turning_deg(case.logs["blc-feedback"]), turning_deg(case.logs["blc"])
     # between area1 (passed at about 950 s) and area2 (reached at 2700 s): a straight shortest path
     bow_final, asked_final = bow(case.logs["blc-feedback"], 1_200_000, 2_700_000)
@@ -311,9 +320,15 @@ def scenario3() -> Section:
     lines = [
         *compute_table(case, cs),
         "",
-        f"- Feedback with a wider local speed bound makes the levels disagree: in "
-        f"{100 * wide:.0f} % of global periods blc-wide's local layer accelerated against its "
-        f"global plan, {100 * narrow:.0f} % with equal bounds (blc) ({verdict(holds_wide)}).",
+        f"- Feedback with a wider local speed bound makes the levels disagree: blc-wide's local "
+        f"layer flies above the global bound and feeds that state back, so the global plan asks "
+        f"to slow down; in {wide} of its {wide_asked} global periods that asked for a speed "
+        f"change the local layer did not follow (its mean acceleration over the period less than "
+        f"half the planned one, or the other way). With equal bounds (blc) the global plan asked "
+        f"in {narrow_asked} of {periods} periods"
+        + (f" and was not followed in {narrow}" if narrow_asked else "")
+        + f" ({verdict(holds_wide)}; the controls plot shows the global plans' first inputs "
+        "dotted against the applied ones).",
         f"- `target next` removes the curvature: between the first two areas, where the shortest "
         f"path is straight (1200–2700 s), blc-feedback (target final) bows "
         f"{bow_final / 1000:.1f} km off the straight line, further than any of its setpoints "
@@ -325,7 +340,8 @@ def scenario3() -> Section:
         f"{case.path_km('blc'):.1f} and {case.path_km('blc-feedback'):.1f} km.",
         f"- Compute: thesis > 93 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
-        *images(plots(case, ["blc", "blc-feedback", "blc-wide"], ["trajectory", "controls"])),
+        *images(plots(case, ["blc", "blc-feedback", "blc-wide"], ["trajectory"])),
+        *images(plots(case, ["blc", "blc-wide"], ["controls"])),
     ]
     return Section("Scenario 3 — measurement feedback", lines)
 

@@ -778,10 +778,61 @@ def _controls_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure
                 )
         ax.set_ylabel(ylabel, fontsize=9)
         ax.grid(True, linewidth=0.4, alpha=0.5)
+    planned = False
+    for i, r in enumerate(runs):
+        planned |= _draw_global_inputs(axes[2], axes[3], r, i, styles, time)
     axes[-1].set_xlabel(time.label)
-    _title(fig, runs, labels, "states and applied inputs")
-    _legend(fig, axes[0])
+    what = (
+        "states, applied inputs and the global plans' first inputs"
+        if planned
+        else "states and applied inputs"
+    )
+    _title(fig, runs, labels, what)
+    _legend(fig, axes[2] if planned else axes[0])
     return fig
+
+
+def _draw_global_inputs(
+    accel_ax: Axes,
+    turn_ax: Axes,
+    r: LoggedRun,
+    i: int,
+    styles: Mapping[tuple[int, str], _Style],
+    time: _TimeAxis,
+) -> bool:
+    """The global layer's first planned input of each solve, held over its period (dotted):
+    where it differs from the applied one, the two levels disagree (thesis Figs. 21–22)."""
+    by_aircraft: dict[str, tuple[list[int], list[FloatArray]]] = {}
+    period_ms = 0
+    for doc in r.plans:
+        if doc["role"] != "global":
+            continue
+        period_ms = int(doc["period_ms"])
+        for name, inputs in zip(doc["names"], doc["inputs"], strict=True):
+            times, first = by_aircraft.setdefault(name, ([], []))
+            times.append(int(doc["t_ms"]))
+            first.append(np.asarray(inputs[0], dtype=np.float64))
+    for name, (times, first) in by_aircraft.items():
+        style = styles.get((i, name))
+        t = time.of([*times, times[-1] + period_ms])
+        u = np.vstack([*first, first[-1]])
+        for ax, values, what in (
+            (accel_ax, u[:, 0], "accel"),
+            (turn_ax, np.degrees(u[:, 1]), "turn"),
+        ):
+            (line,) = ax.plot(
+                t,
+                values,
+                color=style.colour if style else "grey",
+                linestyle=":",
+                linewidth=1.6,
+                drawstyle="steps-post",
+                label=f"{style.label if style else name} · global plan"
+                if what == "accel"
+                else None,
+            )
+            line.set_gid(f"global-input:{what}:{i}:{name}")
+    return bool(by_aircraft)
 
 
 def controls(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:

@@ -16,13 +16,15 @@ have the same length: the speed stays at 200 m/s and both arrive at the same tim
 Variant: the first 45 min (an exact prefix of the full run), past the first forbidden area and into
 the second.
 
-Measures: the disagreement is counted at each global solve, between the global plan's first
-acceleration and the acceleration the local layer applies at that instant. Besides the bow, the
+Measures: the disagreement is counted per global period, between the global plan's first
+acceleration and the mean acceleration the local layer applied over the period (as on the results
+page; the controls plot draws the two). Besides the bow, the
 plant's total heading change ∫|β| dt and its mean distance from the setpoints at their times.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -60,16 +62,21 @@ def bilevel(result: RunResult) -> BiLevel:
 
 
 def disagreements(result: RunResult, logged: LoggedRun) -> tuple[int, int]:
-    """(global solves whose first acceleration is opposite to the applied one, global solves)."""
-    index = sample_index(result)
+    """(global periods in which the local layer did not follow the speed change the global plan
+    asked for, periods in which it asked for one): the plan asks when its first acceleration is
+    more than ACCEL_THRESHOLD; the local layer follows when its mean applied acceleration over
+    the period goes the same way by at least half as much."""
     plans = [doc for doc in logged.plans if doc["role"] == "global"]
-    opposite = 0
-    for doc in plans:
+    times = result.path.times_ms
+    asked = ignored = 0
+    for doc, following in itertools.pairwise(plans):
         planned = doc["inputs"][0][0][0]
-        applied = result.path.inputs[index[doc["t_ms"]], 0, 0]
-        if min(abs(planned), abs(applied)) > ACCEL_THRESHOLD and planned * applied < 0:
-            opposite += 1
-    return opposite, len(plans)
+        inside = (times >= doc["t_ms"]) & (times < following["t_ms"])
+        applied = float(np.nanmean(result.path.inputs[inside, 0, 0]))
+        if abs(planned) > ACCEL_THRESHOLD:
+            asked += 1
+            ignored += int(applied * math.copysign(1.0, planned) < abs(planned) / 2)
+    return ignored, asked
 
 
 def test_the_variants_differ_as_the_example_says(
@@ -93,12 +100,14 @@ def test_feedback_with_a_wider_local_bound_makes_the_levels_disagree(
     assert float(np.nanmax(result.path.states[:, 0, 2])) > top + 10.0
     starts = [doc["states"][0][0][2] for doc in logged.plans if doc["role"] == "global"]
     assert max(starts) > top + 10.0
-    # the effect: opposite accelerations at a third or more of the global solves ...
-    opposite, solves = disagreements(result, logged)
-    assert solves >= 9
-    assert opposite >= solves / 3
-    # ... where the same BLC with equal bounds never disagrees
-    assert disagreements(*runs["blc"]) == (0, solves)
+    # the effect: the global plan asks to slow down in (nearly) every period, and the local
+    # layer does not follow in most of them ...
+    ignored, asked = disagreements(result, logged)
+    periods = len([doc for doc in logged.plans if doc["role"] == "global"]) - 1
+    assert periods >= 8 and asked >= periods - 1
+    assert ignored >= asked / 2
+    # ... where the same BLC with equal bounds never asks for a speed change at all
+    assert disagreements(*runs["blc"]) == (0, 0)
 
 
 def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:

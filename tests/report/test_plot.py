@@ -371,3 +371,28 @@ def test_plot_output_that_cannot_be_written_is_a_usage_error(
     assert a_directory.exit_code == 2, a_directory.output
     assert "is a directory; give a file name" in a_directory.stderr
     assert "Traceback" not in under_a_file.output + a_directory.output
+
+
+def test_controls_overlay_the_global_plans_first_inputs(
+    runs: dict[str, LoggedRun], tmp_path: Path
+) -> None:
+    """Thesis Figs. 21–22: a bi-level log's controls plot draws each global solve's first input,
+    held over the global period, beside the applied one; a single-level log has none."""
+    blc, sl_ac = runs["head_on.blc"], runs["head_on.sl-ac"]
+    fig = plot.controls([blc, sl_ac], tmp_path / "c.png", ["blc", "sl-ac"])
+    assert gids(fig, "global-input:accel:") == [
+        "global-input:accel:0:AC1",
+        "global-input:accel:0:AC2",
+    ]
+    assert len(gids(fig, "global-input:turn:")) == 2
+    # the dotted steps are the logged plans' first turn rates, from each solve to the next
+    plans = [p for p in blc.plans if p["role"] == "global"]
+    (line,) = [a for a in fig.axes[3].get_lines() if a.get_gid() == "global-input:turn:0:AC1"]
+    x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+    assert len(x) == len(plans) + 1
+    np.testing.assert_allclose(y[:-1], [np.degrees(p["inputs"][0][0][1]) for p in plans])
+    assert "blc · AC1 · global plan" in legend(fig)
+    assert "global plans' first inputs" in fig.get_suptitle()
+    single = plot.controls([sl_ac], tmp_path / "s.png")
+    assert gids(single, "global-input:") == []
+    assert "global plan" not in single.get_suptitle()
