@@ -266,21 +266,43 @@ def scenario1() -> Section:
     return Section("Scenario 1 — static obstacle avoidance", lines)
 
 
+def _solve_costs(case: Case) -> str:
+    """SL-AC's and BLC's mean solve times and SQP iterations per solve, by layer, from the runs."""
+
+    def layer_text(x: dict[str, Any]) -> str:
+        return (
+            f"{x['role']} N = {x['horizon']}: {1000 * x['mean_s']:.1f} ms, "
+            f"{x['sqp_iterations'] / max(x['solves'], 1):.1f} SQP iterations"
+        )
+
+    blc = case.doc("blc")["compute"]["layers"]
+    sl_ac = case.doc("sl-ac")["compute"]["layers"]
+    return (
+        "Mean solve: SL-AC "
+        + "; ".join(layer_text(x) for x in sl_ac)
+        + " — BLC "
+        + "; ".join(layer_text(x) for x in blc)
+        + "."
+    )
+
+
 def _compute_sentence(case: Case) -> str:
     r = case.doc("blc")["reduction_vs_sl_ac"]
     if r is not None and r >= NOISE:
-        return "BLC is cheaper, as in the thesis, but by less."
+        return "BLC is cheaper, as in the thesis, but by less. " + _solve_costs(case)
     if r is not None and r > -NOISE:
         return (
             f"BLC and SL-AC cost about the same: the difference is within this machine's "
-            f"run-to-run noise (±{100 * NOISE:.0f} %)."
+            f"run-to-run noise (±{100 * NOISE:.0f} %). " + _solve_costs(case)
         )
     return (
-        "BLC is not cheaper here: our SQP solves SL-AC's horizon in about the time of a "
-        "short one (a solve costs a few ms, mostly fixed overhead, whatever the horizon), so "
-        "BLC's extra solves are not paid back. The thesis's saving came from MATLAB "
-        "fmincon, whose cost grows steeply with the horizon; see the last section for "
-        "where the saving does appear with our solver."
+        "BLC is not cheaper here. "
+        + _solve_costs(case)
+        + " In these closed loops the plant flies the plans undisturbed, so each warm start is "
+        "nearly optimal and a solve costs a few ms, mostly fixed overhead, whatever the "
+        "horizon: BLC's extra solves are not paid back. The thesis's saving came from MATLAB "
+        "fmincon, whose cost grows steeply with the horizon; see the last section for where "
+        "the saving does appear with our solver."
     )
 
 
@@ -385,7 +407,7 @@ def scenario4() -> Section:
 
     medians = [median_reduction(k) for k in range(len(result.points))]
     spreads = [spread(k) for k in range(len(result.points))]
-    sweep_plot(result, OUT / f"{name}.sweep.png", "Scenario 4: BLC against SL-AC over c_r")
+    sweep_plot(sweeps, OUT / f"{name}.sweep.png", "Scenario 4: BLC against SL-AC over c_r")
     rows = [
         "| c_r | N_r | N_d | BLC total | global mean / max | local mean / max | reduction "
         f"(median of {SWEEP_REPEATS}) |",
@@ -445,7 +467,8 @@ def scenario4() -> Section:
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
         f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
         f"{42.4 / max(max(x['max_s'] for x in layers), 1e-9):,.0f}× less. The sweep took "
-        f"{seconds:.0f} s ({SWEEP_REPEATS} sweeps; the other columns are the last one's).",
+        f"{seconds:.0f} s ({SWEEP_REPEATS} sweeps; the other columns are the last one's; the plot "
+        "shows the medians, with the repeats' range).",
         "",
         f"![sweep](results/{name}.sweep.png)",
     ]
@@ -617,7 +640,7 @@ def where_saving() -> Section:
             f"| {n} | {t_ac:.1f} ms | {t_g:.1f} ms | {local:.1f} ms | {sl_ac:.0f} ms | "
             f"{blc:.0f} ms | {100 * reductions[-1]:.0f} % |"
         )
-    grows = all(b > a for a, b in itertools.pairwise(reductions))
+    grows = reductions[-1] - reductions[0] > NOISE  # from 1 to 10 aircraft, beyond the noise
     return Section(
         "Where BLC's saving appears with our solver",
         [
@@ -629,11 +652,20 @@ def where_saving() -> Section:
             "",
             *rows,
             "",
-            "The saving grows with the number of aircraft coupled in SL-AC's long-horizon "
-            f"problem (here up to {100 * reductions[-1]:.0f} % with 10), the thesis's point about "
-            "centralized control, more than with the horizon alone."
-            if grows
-            else "The saving does not grow steadily with the number of aircraft in this run.",
+            (
+                "The saving grows with the number of aircraft coupled in SL-AC's long-horizon "
+                f"problem ({100 * reductions[0]:.0f} % with 1, {100 * reductions[-1]:.0f} % with "
+                "10), the thesis's point about centralized control, more than with the horizon "
+                "alone."
+                if grows
+                else f"The saving does not grow beyond the noise from 1 to 10 aircraft in this "
+                f"run ({100 * reductions[0]:.0f} % against {100 * reductions[-1]:.0f} %)."
+            )
+            + " These are open-loop solve times with a disturbance, so each solve does real work; "
+            "in the closed-loop scenarios above there is none, SL-AC's warm starts are nearly "
+            "optimal and its long horizon costs little more than BLC's short ones (their mean "
+            "solve times are in each scenario's compute sentence), which is why the one-aircraft "
+            "row's saving does not appear in scenarios 1 to 4.",
         ],
     )
 

@@ -3,13 +3,26 @@ solve time against the swept value."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-from atcctl.sweep import SweepResult
+from atcctl.lang.schema import SCHEMAS
+from atcctl.sweep import Axis, SweepResult
+from atcctl.units import Dimension
+
+SI_UNITS = {
+    Dimension.LENGTH: "m",
+    Dimension.TIME: "s",
+    Dimension.ANGLE: "rad",
+    Dimension.SPEED: "m/s",
+    Dimension.ACCELERATION: "m/s²",
+    Dimension.TURN_RATE: "rad/s",
+}
 
 
 def _number(text: str) -> float | None:
@@ -20,8 +33,25 @@ def _number(text: str) -> float | None:
         return None
 
 
-def sweep_plot(result: SweepResult, path: Path, title: str) -> Figure:
-    """Against the first axis's values (the other axes, if any, as separate lines)."""
+def si_unit(axis: Axis) -> str | None:
+    """The SI unit a bare number for ``axis`` is in (its setting's dimension), if one."""
+    schema = axis.keys[-2] if len(axis.keys) > 1 else None
+    kinds = [schema] if schema in SCHEMAS else ["layer", "aircraft", "forbidden", "scenario"]
+    dimensions = {SCHEMAS[k][axis.keys[-1]].dimension for k in kinds if axis.keys[-1] in SCHEMAS[k]}
+    return SI_UNITS.get(dimensions.pop()) if len(dimensions) == 1 else None
+
+
+def _spread(values: Sequence[float]) -> tuple[float, float, float]:
+    """(median, median − min, max − median)."""
+    median = float(np.median(values))
+    return median, median - min(values), max(values) - median
+
+
+def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: str) -> Figure:
+    """Against the first axis's values (the other axes, if any, as separate lines). Given
+    repeats of one sweep, each point is their median, with their range as error bars."""
+    repeats = [results] if isinstance(results, SweepResult) else list(results)
+    result = repeats[0]
     axis = result.axes[0]
     # Bare numbers are plotted at their value; values written with units at their position in
     # the grid, labelled as written (60s and 2min must not plot at 60 and 2).
@@ -29,27 +59,44 @@ def sweep_plot(result: SweepResult, path: Path, title: str) -> Figure:
     position = {v: _number(v) or 0.0 if numeric else float(k) for k, v in enumerate(axis.values)}
     fig = Figure(figsize=(8, 6), constrained_layout=True)
     top, bottom = fig.subplots(2, 1, sharex=True)
-    groups: dict[tuple[tuple[str, str], ...], list[tuple[float, dict[str, Any]]]] = {}
-    for r in result.points:
-        x = position[r.point.settings[0][1]]
-        if r.result is None:
+    groups: dict[tuple[tuple[str, str], ...], list[tuple[float, list[dict[str, Any]]]]] = {}
+    for k, r in enumerate(result.points):
+        found = [sw.points[k].result for sw in repeats if k < len(sw.points)]
+        complete = [doc for doc in found if doc is not None]
+        if len(complete) < len(found):
             continue
-        groups.setdefault(r.point.settings[1:], []).append((x, r.result))
+        x = position[r.point.settings[0][1]]
+        groups.setdefault(r.point.settings[1:], []).append((x, complete))
+    several = len(repeats) > 1
     for rest, rows in groups.items():
         rows.sort(key=lambda row: row[0])
         label = ", ".join(f"{k}={v}" for k, v in rest)
         xs = [x for x, _ in rows]
-        reductions = [doc["reduction_vs_sl_ac"] for _, doc in rows]
-        if all(isinstance(v, float) for v in reductions):
-            top.plot(xs, [100 * v for v in reductions], "o-", label=label or "reduction")
+        reductions = [[doc["reduction_vs_sl_ac"] for doc in docs] for _, docs in rows]
+        if all(isinstance(v, float) for vs in reductions for v in vs):
+            spreads = np.array([_spread([100 * v for v in vs]) for vs in reductions])
+            top.errorbar(
+                xs,
+                spreads[:, 0],
+                yerr=spreads[:, 1:].T if several else None,
+                fmt="o-",
+                capsize=3,
+                label=(label or "reduction")
+                + (f" (median of {len(repeats)}, range)" if several else ""),
+            )
         for role in ("global", "local", "single"):
             means, maxes, have = [], [], []
-            for x, doc in rows:
-                layer = next((y for y in doc["compute"]["layers"] if y["role"] == role), None)
-                if layer is not None:
+            for x, docs in rows:
+                layers = [
+                    layer
+                    for doc in docs
+                    for layer in doc["compute"]["layers"]
+                    if layer["role"] == role
+                ]
+                if layers:
                     have.append(x)
-                    means.append(1000 * layer["mean_s"])
-                    maxes.append(1000 * layer["max_s"])
+                    means.append(1000 * float(np.median([y["mean_s"] for y in layers])))
+                    maxes.append(1000 * max(y["max_s"] for y in layers))
             if have:
                 line = bottom.plot(have, means, "o-", label=f"{role} mean {label}".strip())[0]
                 bottom.plot(
@@ -60,10 +107,14 @@ def sweep_plot(result: SweepResult, path: Path, title: str) -> Figure:
     top.grid(True, alpha=0.3)
     if top.get_legend_handles_labels()[0]:
         top.legend()
-    bottom.set_ylabel("solve time per solve, ms")
+    bottom.set_ylabel(
+        "solve time per solve, ms" + (" (median of the means, largest max)" if several else "")
+    )
     bottom.set_yscale("log")
     bottom.yaxis.set_major_formatter(ScalarFormatter())
-    bottom.set_xlabel(f"{axis.label} (SI units)" if numeric else axis.label)
+    unit = si_unit(axis)
+    bottom.set_xlabel(f"{axis.label} ({unit})" if numeric and unit else axis.label)
+    bottom.xaxis.set_major_formatter(ScalarFormatter())
     if not numeric:
         bottom.set_xticks(list(position.values()), list(position.keys()))
     bottom.grid(True, which="both", alpha=0.3)
