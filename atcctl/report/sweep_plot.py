@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import ScalarFormatter
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from atcctl.lang.schema import SCHEMAS
 from atcctl.sweep import Axis, SweepResult
@@ -108,10 +108,12 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
     if top.get_legend_handles_labels()[0]:
         top.legend()
     bottom.set_ylabel(
-        "solve time per solve, ms" + (" (median of the means, largest max)" if several else "")
+        "time per solve, ms" + ("\n(median of means; largest max)" if several else "")
     )
     bottom.set_yscale("log")
+    bottom.yaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
     bottom.yaxis.set_major_formatter(ScalarFormatter())
+    bottom.yaxis.set_minor_formatter(NullFormatter())
     unit = si_unit(axis)
     bottom.set_xlabel(f"{axis.label} ({unit})" if numeric and unit else axis.label)
     bottom.xaxis.set_major_formatter(ScalarFormatter())
