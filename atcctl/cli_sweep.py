@@ -215,7 +215,8 @@ def _table(result: SweepResult, title: str) -> Table:
                 "" if x is None else str(x["horizon"]),
                 "" if x is None else f"{_ms(x['mean_s'])}/{_ms(x['max_s'])}",
             ]
-        cells.append(f"{doc['compute']['total_s']:.2f}")
+        stopped = bool(doc.get("interrupted"))
+        cells.append(f"{doc['compute']['total_s']:.2f}" + (" (stopped)" if stopped else ""))
         red = doc["reduction_vs_sl_ac"]
         cells.append("—" if red is None else f"{red:.1%}")
         table.add_row(*values, *cells)
@@ -224,6 +225,7 @@ def _table(result: SweepResult, title: str) -> Table:
         table.caption = "SL-AC: " + ", ".join(
             f"{ref['compute']['total_s']:.2f} s total, max "
             f"{_ms(max(x['max_s'] for x in ref['compute']['layers']))} ms"
+            + (" (stopped early)" if ref.get("interrupted") else "")
             for ref in refs
         )
     return table

@@ -11,11 +11,13 @@ the grid can run in parallel; results come back in grid order whatever order the
 from __future__ import annotations
 
 import itertools
+import multiprocessing
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from atcctl.check import check_source
 from atcctl.lang.compile import Override
@@ -133,6 +135,72 @@ def _reference_key(source: str, path: str, point: Point) -> str | None:
     return repr(reference.layers) if reference is not None else None
 
 
+@dataclass(frozen=True)
+class _Task:
+    kind: str  # "point" or "reference"
+    key: Any  # the point's index, or the reference's SL-AC configuration
+    args: tuple[str, str, str, Point, Path | None]  # run_point's
+
+
+def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> None:
+    """One point in its own (forked) process: its result, or None when Ctrl-C came before its
+    run started; a crash is the point's failure, not the sweep's."""
+    result: PointResult | None
+    try:
+        result = run_point(*args)
+    except KeyboardInterrupt:
+        result = None
+    except Exception as e:
+        result = PointResult(args[3], None, [f"{type(e).__name__}: {e}"])
+    conn.send(result)
+    conn.close()
+
+
+def _run_each_in_its_own_process(
+    tasks: Sequence[_Task], jobs: int, progress: Callable[[int, int], None] | None
+) -> tuple[list[tuple[_Task, PointResult]], bool]:
+    """Every task in a fresh process forked for it, ``jobs`` at once: each point starts from the
+    same state (no caches or allocations left by another point). Ctrl-C (which reaches the
+    running points too) starts nothing more; the running points stop at their next instant and
+    their results are kept. Returns (the tasks that ran with their results, interrupted)."""
+    context = multiprocessing.get_context("fork")
+    pending = list(tasks)
+    running: dict[Connection, tuple[BaseProcess, _Task]] = {}
+    finished: list[tuple[_Task, PointResult]] = []
+    interrupted = False
+    done = 0
+    while pending or running:
+        try:
+            while pending and len(running) < jobs:
+                task = pending.pop(0)
+                here, there = context.Pipe(duplex=False)
+                child = context.Process(target=_child, args=(there, task.args), daemon=True)
+                child.start()
+                there.close()
+                running[here] = (child, task)
+            for ready in wait(list(running)):
+                conn = cast(Connection, ready)
+                process, task = running.pop(conn)
+                try:
+                    result = cast(PointResult | None, conn.recv())
+                except EOFError:
+                    result = PointResult(
+                        task.args[3],
+                        None,
+                        [f"the point's process ended without a result (exit {process.exitcode})"],
+                    )
+                process.join()
+                done += 1
+                if result is not None:
+                    finished.append((task, result))
+                if progress is not None:
+                    progress(done, len(tasks))
+        except KeyboardInterrupt:
+            interrupted = True
+            pending.clear()
+    return finished, interrupted
+
+
 def sweep(
     source: str,
     path: str,
@@ -142,10 +210,10 @@ def sweep(
     log_dir: Path | None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
-    """The grid's points and their SL-AC references, all in one pool: they run under the same
-    load, so eq. 29 compares like with like. Ctrl-C cancels what has not started; the runs that
-    are going stop at their next instant (their logs are finished) and the sweep returns what
-    it has, marked interrupted."""
+    """The grid's points and their SL-AC references, each in its own process, ``jobs`` at once:
+    they run under the same load, so eq. 29 compares like with like. Ctrl-C starts nothing more;
+    the runs that are going stop at their next instant (their logs are finished) and the sweep
+    returns what it has, marked interrupted."""
     points = grid(axes)
     stem = Path(path).stem
 
@@ -158,39 +226,25 @@ def sweep(
         key = keys[p.index]
         if key is not None and key not in wanted:
             wanted[key] = p
+    # the references first: a sweep stopped early keeps them for the points that ran
+    tasks: list[_Task] = []
+    if controller != REFERENCE:
+        tasks += [
+            _Task("reference", key, (source, path, REFERENCE, p, log_for(REFERENCE, p)))
+            for key, p in wanted.items()
+        ]
+    tasks += [
+        _Task("point", p.index, (source, path, controller, p, log_for(controller, p)))
+        for p in points
+    ]
+    finished, interrupted = _run_each_in_its_own_process(tasks, max(1, jobs), progress)
     results: dict[int, PointResult] = {}
     references: dict[str, PointResult] = {}
-    interrupted = False
-    pool = ProcessPoolExecutor(max_workers=max(1, jobs))
-    try:
-        futures: dict[Future[PointResult], tuple[str, Any]] = {}
-        for p in points:
-            futures[pool.submit(run_point, source, path, controller, p, log_for(controller, p))] = (
-                "point",
-                p.index,
-            )
-        if controller != REFERENCE:
-            for key, p in wanted.items():
-                futures[
-                    pool.submit(run_point, source, path, REFERENCE, p, log_for(REFERENCE, p))
-                ] = ("reference", key)
-        for done, future in enumerate(as_completed(futures), start=1):
-            kind, key = futures[future]
-            r = future.result()
-            if kind == "point":
-                results[key] = r
-            else:
-                references[key] = r
-            if progress is not None:
-                progress(done, len(futures))
-    except KeyboardInterrupt:
-        interrupted = True
-        pool.shutdown(wait=True, cancel_futures=True)
-        for future, (kind, key) in futures.items():
-            if future.done() and not future.cancelled() and future.exception() is None:
-                (results if kind == "point" else references)[key] = future.result()
-    finally:
-        pool.shutdown(wait=True)
+    for task, r in finished:
+        if task.kind == "point":
+            results[task.key] = r
+        else:
+            references[task.key] = r
     if controller == REFERENCE:
         for key, p in wanted.items():
             if p.index in results:
@@ -199,7 +253,11 @@ def sweep(
     for r in ordered:
         ref = references.get(keys[r.point.index] or "")
         if r.result is not None and ref is not None and ref.result is not None:
-            r.result["reduction_vs_sl_ac"] = reduction(
-                ref.result["compute"]["total_s"], r.result["compute"]["total_s"]
+            # a run stopped early (Ctrl-C) spent less than a whole run: no reduction from it
+            stopped = r.result.get("interrupted") or ref.result.get("interrupted")
+            r.result["reduction_vs_sl_ac"] = (
+                None
+                if stopped
+                else reduction(ref.result["compute"]["total_s"], r.result["compute"]["total_s"])
             )
     return SweepResult(list(axes), ordered, references, interrupted)

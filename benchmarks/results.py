@@ -1,7 +1,7 @@
 """Re-run every thesis case study and write examples/RESULTS.md: our figures beside the thesis's,
 the plots, and per scenario whether the thesis's finding holds here, computed from the runs.
 
-    python benchmarks/results.py            # everything (several minutes on 2 cores)
+    python benchmarks/results.py            # everything (about two minutes on 2 cores)
     python benchmarks/results.py --only head_on scenario1_static
 
 The page says how long the whole run took, on which machine, and from which commit.
@@ -31,7 +31,7 @@ from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lint.common import intrusion_bound
 from atcctl.model.resolve import derive_controller
-from atcctl.model.scenario import Scenario
+from atcctl.model.scenario import BiLevel, Scenario
 from atcctl.report import plot
 from atcctl.report.summary import add_reductions, result_document
 from atcctl.report.sweep_plot import sweep_plot
@@ -156,6 +156,24 @@ def level_disagreement(log: LoggedRun) -> tuple[int, int]:
                 asked += 1
                 ignored += int(q * np.sign(p) < abs(p) / 2)
     return ignored, asked
+
+
+def farthest_from_setpoints(log: LoggedRun) -> float:
+    """The plant's largest distance from a setpoint at that setpoint's time (the latest
+    update of each), over every aircraft and setpoint, m."""
+    index = {int(t): k for k, t in enumerate(log.plant_times_ms)}
+    in_force: dict[tuple[int, int], list[float]] = {}
+    for doc in log.setpoints:
+        for j, positions in enumerate(doc["positions"]):
+            for k, t_ms in enumerate(doc["times_ms"]):
+                in_force[j, t_ms] = positions[k]
+    distances = [
+        math.dist(log.states[index[t], j, :2], xy)
+        for (j, t), xy in in_force.items()
+        if t in index and not np.isnan(log.states[index[t], j, 0])
+    ]
+    assert distances, "no setpoint was reached"
+    return max(distances)
 
 
 def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
@@ -310,13 +328,20 @@ def scenario2() -> Section:
     cs = ["blc", "blc-wf", "sl-ac", "sl-rc", "sl-dc"]
     case = run_case("scenario2_weights", cs)
     effort, wf = turn_reversals(case.logs["blc"]), turn_reversals(case.logs["blc-wf"])
-    holds = effort <= wf
+    areas = len(case.scenario.forbidden)
+    spec = derive_controller(case.scenario, "blc")
+    assert isinstance(spec, BiLevel)
+    radius, farthest = spec.setpoints.radius_m, farthest_from_setpoints(case.logs["blc"])
+    # without oscillation: turn away from an area and back, at most twice per area
+    holds = effort <= 2 * areas and farthest <= radius + 1.0
     lines = [
         *compute_table(case, cs),
         "",
         f"- BL-DC with W_f = 0 and effort weights (blc) follows the global plan without "
-        f"oscillation: its applied turn rate reverses {effort} times, against {wf} for the "
-        f"same BLC pulling toward the destination (blc-wf) ({verdict(holds)}); total turning "
+        f"oscillation: the plant is never more than {farthest / 1000:.2f} km from a setpoint at "
+        f"its time (r_s = {radius / 1000:.0f} km), and its applied turn rate reverses {effort} "
+        f"times for {areas} areas (at most two each: away and back), against {wf} for the same "
+        f"BLC pulling toward the destination (blc-wf) ({verdict(holds)}); total turning "
         f"{turning_deg(case.logs['blc']):.0f}° against {turning_deg(case.logs['blc-wf']):.0f}°.",
         f"- Compute: thesis 98 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
@@ -479,11 +504,17 @@ def scenario5() -> Section:
     cs = ["blc", "sl-ac", "sl-rc", "sl-dc"]
     case = run_case("scenario5_two_aircraft", cs)
     no_los = case.los("blc") == 0 and case.los("sl-ac") == 0
-    dc_loses = case.los("sl-dc") > 0
-    ys = [y_at_x(case.logs["blc"], j, 70e3) for j in range(2)]
-    # going around, the path hugs the far side of an area: |y| reaches the areas' 61 km extent
-    around = [y is not None and abs(y) > 61e3 - 100 for y in ys]
-    holds_around = sum(around) == 1
+    dc_loses = case.los("sl-dc") > 0 and case.los("sl-rc") == 0  # SL-DC alone
+
+    def y_at_70km(c: str) -> list[float | None]:
+        return [y_at_x(case.logs[c], j, 70e3) for j in range(2)]
+
+    def one_goes_around(ys: list[float | None]) -> bool:
+        # going around, the path hugs the far side of an area: |y| reaches its 61 km extent
+        return sum(y is not None and abs(y) > 61e3 - 100 for y in ys) == 1
+
+    ys = y_at_70km("blc")
+    holds_around = one_goes_around(ys) and one_goes_around(y_at_70km("sl-ac"))
     lines = [
         *compute_table(case, cs),
         "",
@@ -491,10 +522,12 @@ def scenario5() -> Section:
         f"intervals, smallest {case.min_sep_km('blc'):.2f} and {case.min_sep_km('sl-ac'):.2f} km "
         f"({verdict(no_los)}).",
         f"- One aircraft goes around the areas, the other through the 2 km gap: y at x = 70 km "
-        f"is {', '.join('—' if y is None else f'{y / 1000:.1f} km' for y in ys)} "
+        f"is {', '.join('—' if y is None else f'{y / 1000:.1f} km' for y in ys)} for BLC, "
+        "likewise for SL-AC "
         f"({verdict(holds_around)}).",
         f"- SL-DC alone loses separation: {case.los('sl-dc')} intervals, smallest "
-        f"{case.min_sep_km('sl-dc'):.2f} km ({verdict(dc_loses)}).",
+        f"{case.min_sep_km('sl-dc'):.2f} km; SL-RC {case.los('sl-rc')} "
+        f"({verdict(dc_loses)}).",
         f"- Compute: thesis > 90 %; here {reduction_text(case)}. " + _compute_sentence(case),
         "",
         *images(plots(case, cs, ["trajectory", "separation"])),

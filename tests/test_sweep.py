@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -11,7 +13,15 @@ from typer.testing import CliRunner
 from atcctl.cli import app
 from atcctl.lang.compile import Override, compile_source
 from atcctl.model.scenario import BiLevel
-from atcctl.sweep import SweepError, grid, parse_axis, split_values, sweep
+from atcctl.sweep import (
+    Point,
+    PointResult,
+    SweepError,
+    grid,
+    parse_axis,
+    split_values,
+    sweep,
+)
 from tests.conftest import EXAMPLES
 
 SCENARIO4 = (EXAMPLES / "scenario4_compute.atc").read_text()
@@ -195,3 +205,30 @@ def test_sweep_output_directories_are_checked_before_anything_runs(tmp_path: Pat
         assert f"{option} '{tmp_path / 'afile'}' cannot be a directory" in result.output
         assert result.exception is None or isinstance(result.exception, SystemExit)
     assert not list(tmp_path.glob("**/*.mcap"))  # nothing ran
+
+
+def test_each_point_runs_in_a_fresh_process_and_a_crash_is_that_points_failure(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The points are forked from the sweep, one process each; one that raises fails alone."""
+    import atcctl.sweep as sweep_module
+
+    def fake_run_point(
+        source: str, path: str, controller: str, point: Point, log: Path | None
+    ) -> PointResult:
+        if point.settings == (("rough.period", "90"),) and controller == "blc":
+            raise RuntimeError("solver exploded")
+        result: dict[str, Any] = {"pid": os.getpid(), "compute": {"total_s": 1.0}}
+        return PointResult(point, result)
+
+    monkeypatch.setattr(sweep_module, "run_point", fake_run_point)
+    result = sweep(SMALL, "small.atc", "blc", [parse_axis("rough.period=60,90,120")], 2, None)
+    by_value = {r.point.settings[0][1]: r for r in result.points}
+    assert by_value["90"].result is None
+    assert by_value["90"].errors == ["RuntimeError: solver exploded"]
+    pids = [by_value[v].result["pid"] for v in ("60", "120")]  # type: ignore[index]
+    (reference,) = result.references.values()
+    assert reference.result is not None
+    pids.append(reference.result["pid"])
+    assert len(set(pids)) == 3 and os.getpid() not in pids
+    assert not result.interrupted

@@ -33,9 +33,13 @@ def reduction(t_sl_ac: float, t_x: float) -> float | None:
 
 
 def add_reductions(results: list[dict[str, Any]]) -> None:
-    """Eq. 29 for every controller, when SL-AC ran."""
+    """Eq. 29 for every controller, when SL-AC ran to the end (a run stopped early spent less
+    than a whole run, so it gives no reduction, nor is one taken against it)."""
     base = next((r for r in results if r["controller"] == "sl-ac"), None)
     if base is None:
         return
     for r in results:
-        r["reduction_vs_sl_ac"] = reduction(base["compute"]["total_s"], r["compute"]["total_s"])
+        stopped = r["interrupted"] or base["interrupted"]
+        r["reduction_vs_sl_ac"] = (
+            None if stopped else reduction(base["compute"]["total_s"], r["compute"]["total_s"])
+        )
