@@ -568,11 +568,8 @@ def scenario6() -> Section:
         *compute_table(case, cs),
         "",
         f"- Four aircraft, no loss of separation and no intrusion beyond eq. 28's {bound:.2f} km "
-        f"(30 s at 200 m/s into 25 km) for BLC and SL-AC, with the thesis's own margins kept at "
-        f"the samples (eq. 34; blc-margin: the decentralised BLC, its global layer at 29 km, its "
-        f"local layers without separation; sl-ac-margin: 11.04 km): {measured(margin)} "
-        f"({verdict(holds(margin))}). Compute {compute(margin)}.",
-        f"- With a 5 nm constraint, as Table A.12 has it (blc, sl-ac): {measured(thesis)} "
+        f"(30 s at 200 m/s into 25 km) for BLC and SL-AC, with a 5 nm constraint as Table A.12 "
+        f"has it (blc, sl-ac): {measured(thesis)} "
         f"({verdict(holds(thesis))})"
         + (
             "."
@@ -582,8 +579,12 @@ def scenario6() -> Section:
             "through each other (v·c_r = 24 km > δ: eq. 32 has no real δ_r) and its "
             "decentralised local layers may use their 3.5 km setpoint circles (eq. 33, lint "
             "W231); SL-AC's 30 s period exceeds eq. 31's 23 s (lint W230). Lint computes the "
-            "margins above."
+            "margins below."
         ),
+        f"- The same with the thesis's own remedy, eq. 34's margins kept at the samples "
+        f"(`separation LENGTH`; blc-margin: the decentralised BLC, its global layer at 29 km, its "
+        f"local layers without separation; sl-ac-margin: 11.04 km): {measured(margin)} "
+        f"({verdict(holds(margin))}). Compute {compute(margin)}.",
         f"- With separation kept also at each interval's closest point of approach "
         f"(`closest_approach on`, not a thesis setting; blc-cpa's local layer plans the four "
         f"aircraft together): {measured(cpa)} ({verdict(holds(cpa))}). Compute {compute(cpa)}.",
@@ -597,8 +598,21 @@ def scenario6() -> Section:
 def head_on() -> Section:
     cs = ["blc", "blc-margin", "blc-sep", "blc-sep-margin", "blc-sep-cpa", "sl-ac", "sl-ac-margin"]
     case = run_case("head_on", cs)
-    log = case.logs["blc-sep"]
-    right = bool(np.nanmin(log.states[:, 0, 1]) < -1000 and np.nanmax(log.states[:, 1, 1]) > 1000)
+
+    def turns_right(log: LoggedRun) -> bool:
+        """AC1 (flying east) never north of the line and AC2 never south, and at their closest
+        each is more than 1 km to its right: mirror images of one another."""
+        y = log.states[:, :, 1]
+        gap = np.linalg.norm(log.states[:, 0, :2] - log.states[:, 1, :2], axis=1)
+        k = int(np.nanargmin(gap))
+        return bool(
+            np.nanmax(y[:, 0]) <= 1.0
+            and np.nanmin(y[:, 1]) >= -1.0
+            and y[k, 0] < -1000.0
+            and y[k, 1] > 1000.0
+        )
+
+    right = all(turns_right(case.logs[c]) for c in cs)
 
     def kept(c: str) -> str:
         return (
@@ -632,8 +646,8 @@ def head_on() -> Section:
         f"{kept('blc-sep-cpa')}.",
         f"- The baseline SL-AC likewise: {case.min_sep_km('sl-ac'):.3f} km with 5 nm at its 10 s "
         f"samples; with 9.48 km (sl-ac-margin) {kept('sl-ac-margin')}.",
-        f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north) "
-        f"({verdict(right)}).",
+        f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north), "
+        f"for every controller above ({verdict(right)}).",
         "",
         *images(plots(case, ["blc", "blc-margin", "blc-sep-margin"], ["trajectory", "separation"])),
     ]
