@@ -483,11 +483,16 @@ def scenario4() -> Section:
             f"an interior minimum of BLC's compute, {100 * margin:.0f} points above both ends, "
             f"more than the {100 * noise:.0f} points the repeats spread)."
             if u_shape
-            else f"the reductions span {100 * (np.nanmax(reductions) - np.nanmin(reductions)):.0f}"
-            f" percentage points, and the best stands {100 * margin:.0f} points above the ends "
-            f"where the repeats spread by up to {100 * noise:.0f}: about this machine's noise. Our "
-            "per-solve cost barely grows with the horizon, so neither the long global horizon at "
-            "small c_r nor the long local one at large c_r costs much more)."
+            else (
+                "the best is at an end of the range, not inside it"
+                if best in ends
+                else f"the best stands only {100 * margin:.0f} points above the ends"
+            )
+            + f"; the reductions span {100 * (np.nanmax(reductions) - np.nanmin(reductions)):.0f}"
+            f" percentage points where the repeats spread by up to {100 * noise:.0f}: about this "
+            "machine's noise. Our per-solve cost barely grows with the horizon, so neither the "
+            "long global horizon at small c_r nor the long local one at large c_r costs much "
+            "more)."
         ),
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
         f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
