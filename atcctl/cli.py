@@ -322,6 +322,8 @@ def compare(
     ensure_directory(out, "--out", err)
     if plots is not None:
         ensure_directory(plots, "--plots", err)
+        for kind in _compare_kinds(len(scenario.aircraft)):
+            check_picture(plots / f"{file.stem}.{kind}.png", err)
     results = []
     logs: list[Path] = []
     interrupted = False
@@ -337,7 +339,13 @@ def compare(
                 err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
             break
     add_reductions(results)
-    written = [] if plots is None else _compare_plots(logs, file, len(scenario.aircraft), plots)
+    written: list[Path] = []
+    plot_error = None
+    if plots is not None:
+        try:
+            written = _compare_plots(logs, file, len(scenario.aircraft), plots)
+        except OSError as e:  # the results and logs are kept; only the pictures are lost
+            plot_error = f"cannot write the plots in '{plots}': {e.strerror or e}"
     if as_json:
         document = {"file": str(file), "scenario": scenario.title, "results": results}
         if plots is not None:
@@ -349,21 +357,27 @@ def compare(
             stdout.print(f"[dim]{r['controller']}: {r['log']}[/dim]")
         for p in written:
             stdout.print(f"plot: {p}")
+    if plot_error is not None:
+        err.print(f"[bold red]error[/bold red]: {plot_error}")
+        raise typer.Exit(EXIT_USAGE)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
+
+
+def _compare_kinds(n_aircraft: int) -> list[PlotKind]:
+    kinds = [PlotKind.TRAJECTORY, PlotKind.CLEARANCE]
+    if n_aircraft > 1:
+        kinds.append(PlotKind.SEPARATION)
+    return [*kinds, PlotKind.COMPUTE]
 
 
 def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Path) -> list[Path]:
     """The comparison's plots, all its logs overlaid, as DIR/STEM.KIND.png."""
     from atcctl.report.plot import plot
 
-    kinds = [PlotKind.TRAJECTORY, PlotKind.CLEARANCE]
-    if n_aircraft > 1:
-        kinds.append(PlotKind.SEPARATION)
-    kinds.append(PlotKind.COMPUTE)
     directory.mkdir(parents=True, exist_ok=True)
     runs = [read_log(log) for log in logs]
     written = []
-    for kind in kinds:
+    for kind in _compare_kinds(n_aircraft):
         target = directory / f"{file.stem}.{kind}.png"
         plot(kind, runs, target)
         written.append(target)

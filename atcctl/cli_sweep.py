@@ -124,11 +124,14 @@ def sweep_command(
         console=err,
         transient=True,
         disable=not err.is_terminal,
+        # no refresh thread: the points are forked from this process, and a child must not
+        # inherit the console's lock held by that thread
+        auto_refresh=False,
     ) as bar:
-        task = bar.add_task(f"{file.name} · {controller} · {n_points} points", total=n_points)
+        task = bar.add_task(f"{file.name} · {controller} · {n_points} points and SL-AC", total=None)
 
         def progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
+            bar.update(task, completed=done, total=total, refresh=True)
 
         result = sweep(source, str(file), controller, axes, jobs, out, progress)
     if result.interrupted:

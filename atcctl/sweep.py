@@ -12,11 +12,16 @@ from __future__ import annotations
 
 import itertools
 import multiprocessing
-from collections.abc import Callable, Sequence
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from pathlib import Path
+from types import FrameType
 from typing import Any, cast
 
 from atcctl.check import check_source
@@ -145,6 +150,9 @@ class _Task:
 def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> None:
     """One point in its own (forked) process: its result, or None when Ctrl-C came before its
     run started; a crash is the point's failure, not the sweep's."""
+    # the parent's SIGINT handler and any wrapped standard streams (a progress bar's) stay there
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.stdout, sys.stderr = sys.__stdout__, sys.__stderr__
     result: PointResult | None
     try:
         result = run_point(*args)
@@ -156,22 +164,58 @@ def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> 
     conn.close()
 
 
+def _ended(process: BaseProcess) -> str:
+    code = process.exitcode
+    if code is not None and code < 0:
+        return f"killed by signal {signal.Signals(-code).name}"
+    return f"exit status {code}"
+
+
+@contextmanager
+def _ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool]]:
+    """While the sweep runs, Ctrl-C is counted, not raised: the first starts nothing more (the
+    running points get it too and stop at their next instant); the second calls
+    ``on_second``. Yields whether Ctrl-C was pressed."""
+    presses = [0]
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        presses[0] += 1
+        if presses[0] > 1:
+            on_second()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: presses[0] > 0
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_each_in_its_own_process(
     tasks: Sequence[_Task], jobs: int, progress: Callable[[int, int], None] | None
 ) -> tuple[list[tuple[_Task, PointResult]], bool]:
     """Every task in a fresh process forked for it, ``jobs`` at once: each point starts from the
-    same state (no caches or allocations left by another point). Ctrl-C (which reaches the
-    running points too) starts nothing more; the running points stop at their next instant and
-    their results are kept. Returns (the tasks that ran with their results, interrupted)."""
-    context = multiprocessing.get_context("fork")
+    same state (no caches or allocations left by another point). A first Ctrl-C (which reaches
+    the running points too) starts nothing more; the running points stop at their next instant
+    and their results are kept. A second one ends the running points at once. Returns (the
+    tasks that ran with their results, interrupted)."""
+    # fork: a child starts from this process as it is, at once; where there is none, spawn
+    forks = "fork" in multiprocessing.get_all_start_methods()
+    context: Any = multiprocessing.get_context("fork" if forks else "spawn")
     pending = list(tasks)
     running: dict[Connection, tuple[BaseProcess, _Task]] = {}
     finished: list[tuple[_Task, PointResult]] = []
-    interrupted = False
     done = 0
-    while pending or running:
-        try:
-            while pending and len(running) < jobs:
+
+    def end_running() -> None:
+        for child, _ in running.values():
+            child.terminate()
+
+    with _ctrl_c_counted(end_running) as pressed:
+        while running or (pending and not pressed()):
+            while pending and len(running) < jobs and not pressed():
                 task = pending.pop(0)
                 here, there = context.Pipe(duplex=False)
                 child = context.Process(target=_child, args=(there, task.args), daemon=True)
@@ -184,21 +228,20 @@ def _run_each_in_its_own_process(
                 try:
                     result = cast(PointResult | None, conn.recv())
                 except EOFError:
+                    process.join()
                     result = PointResult(
                         task.args[3],
                         None,
-                        [f"the point's process ended without a result (exit {process.exitcode})"],
+                        [f"the point's process ended without a result ({_ended(process)})"],
                     )
+                conn.close()
                 process.join()
                 done += 1
                 if result is not None:
                     finished.append((task, result))
                 if progress is not None:
                     progress(done, len(tasks))
-        except KeyboardInterrupt:
-            interrupted = True
-            pending.clear()
-    return finished, interrupted
+        return finished, pressed()
 
 
 def sweep(

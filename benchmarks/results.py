@@ -413,21 +413,28 @@ def scenario4() -> Section:
     result = sweeps[-1]
     seconds = time.perf_counter() - start
 
-    def median_reduction(k: int) -> float:
-        values = [
+    if any(sw.interrupted for sw in sweeps):
+        raise SystemExit("scenario 4's sweep was interrupted: the page needs whole sweeps")
+
+    def repeats_of(k: int) -> list[float]:
+        """The reductions of grid point k in every sweep (matched by the point's index)."""
+        index = result.points[k].point.index
+        return [
             doc["reduction_vs_sl_ac"]
             for sw in sweeps
-            if (doc := sw.points[k].result) is not None and doc["reduction_vs_sl_ac"] is not None
+            for r in sw.points
+            if r.point.index == index
+            and (doc := r.result) is not None
+            and doc["reduction_vs_sl_ac"] is not None
         ]
+
+    def median_reduction(k: int) -> float:
+        values = repeats_of(k)
         return float(np.median(values)) if values else math.nan
 
     def spread(k: int) -> float:
         """How far the repeats' reductions at point k lie apart: this run's noise there."""
-        values = [
-            doc["reduction_vs_sl_ac"]
-            for sw in sweeps
-            if (doc := sw.points[k].result) is not None and doc["reduction_vs_sl_ac"] is not None
-        ]
+        values = repeats_of(k)
         return float(np.ptp(values)) if values else math.nan
 
     medians = [median_reduction(k) for k in range(len(result.points))]

@@ -188,23 +188,15 @@ def test_sweep_output_directories_are_checked_before_anything_runs(tmp_path: Pat
     (tmp_path / "afile").write_text("")
     runner = CliRunner()
     for option in ("--out", "--plots"):
-        result = runner.invoke(
-            app,
-            [
-                "sweep",
-                str(f),
-                "-c",
-                "blc",
-                "--set",
-                "rough.period=60",
-                option,
-                str(tmp_path / "afile"),
-            ],
-        )
+        other = ["--plots", str(tmp_path / "plots")] if option == "--out" else []
+        other = other or ["--out", str(tmp_path / "logs")]
+        argv = ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", *other]
+        result = runner.invoke(app, [*argv, option, str(tmp_path / "afile")])
         assert result.exit_code == 2, result.output
         assert f"{option} '{tmp_path / 'afile'}' cannot be a directory" in result.output
         assert result.exception is None or isinstance(result.exception, SystemExit)
     assert not list(tmp_path.glob("**/*.mcap"))  # nothing ran
+    assert not Path("runs").exists() or not list(Path("runs").glob("small.sweep.*"))
 
 
 def test_each_point_runs_in_a_fresh_process_and_a_crash_is_that_points_failure(
@@ -232,3 +224,27 @@ def test_each_point_runs_in_a_fresh_process_and_a_crash_is_that_points_failure(
     pids.append(reference.result["pid"])
     assert len(set(pids)) == 3 and os.getpid() not in pids
     assert not result.interrupted
+
+
+def test_a_point_whose_process_is_killed_fails_alone_and_says_how(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import signal
+
+    import atcctl.sweep as sweep_module
+
+    def fake_run_point(
+        source: str, path: str, controller: str, point: Point, log: Path | None
+    ) -> PointResult:
+        if point.settings == (("rough.period", "90"),) and controller == "blc":
+            os.kill(os.getpid(), signal.SIGKILL)
+        return PointResult(point, {"compute": {"total_s": 1.0}})
+
+    monkeypatch.setattr(sweep_module, "run_point", fake_run_point)
+    result = sweep(SMALL, "small.atc", "blc", [parse_axis("rough.period=60,90,120")], 2, None)
+    by_value = {r.point.settings[0][1]: r for r in result.points}
+    assert by_value["90"].result is None
+    assert by_value["90"].errors == [
+        "the point's process ended without a result (killed by signal SIGKILL)"
+    ]
+    assert by_value["60"].result is not None and by_value["120"].result is not None

@@ -93,7 +93,8 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
                 continue  # the plant flies the local plans, and they keep separation themselves
             r_s = use.controller.setpoints.radius_m  # the local plans may use their circles
         own = layer.separation_m
-        inherit = inheritance_note(scenario, layer)
+        note = inheritance_note(scenario, layer)
+        inherit = f" ({note})" if note else ""
         if own is not None and own < delta * (1.0 - REL_TOL):
             found = diagnostic(
                 SEPARATION_BETWEEN_SAMPLES,
@@ -101,7 +102,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
                 f"{fmt.km(delta)} separation minimum the runs are measured against",
                 layer.span_of("separation"),
                 f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, layer))} in layer "
-                f"{layer.name} (eq. 34){inherit}, or separation on",
+                f"{layer.name} (eq. 34{'; ' + note if note else ''}), or separation on",
             )
             findings.append((found, use.controller_name))
             continue
@@ -123,7 +124,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
                 f"layer {layer.name} keeps {fmt.km(own)} at its samples every "
                 f"{fmt.period(layer.period_ms)}, and between them a head-on pair at "
                 f"{fmt.speed(v)} may close to {fmt.km(between)} (eq. 32); holding "
-                f"{fmt.km(delta)} needs {fmt.km(needed)} ({margin})",
+                f"{fmt.km(delta)} needs {needed / 1000:.2f} km ({margin})",
                 layer.span_of("separation"),
                 fixes.replace(", enforce separation in a faster layer", ", shorten its period"),
             )
@@ -137,7 +138,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             f"layer {layer.name} checks separation every {fmt.period(layer.period_ms)}, more "
             f"than δ/(2·v_max) = {fmt.seconds(bound_s)} at {fmt.speed(v)} (eq. 31): aircraft "
             f"can lose separation between samples; holding {fmt.km(delta)} would need a "
-            f"{fmt.km(needed)} constraint ({margin})",
+            f"{needed / 1000:.2f} km constraint ({margin})",
             layer.span_of("period"),
             f"shorten the period of layer {layer.name} to at most "
             f"{fmt.seconds_floor(bound_s)}, " + fixes,
@@ -147,8 +148,9 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
 
 
 def inheritance_note(scenario: Scenario, layer: Layer) -> str:
-    """A hint's warning that a separation written in ``layer`` reaches the layers that extend it
-    without setting their own (a local layer among them would then plan the aircraft together)."""
+    """For a hint: that a separation written in ``layer`` reaches the layers that extend it
+    without setting their own (a local layer among them would then plan the aircraft together);
+    empty when none does."""
     heirs = [
         other.name
         for other in scenario.layers
@@ -160,9 +162,9 @@ def inheritance_note(scenario: Scenario, layer: Layer) -> str:
     names = ", ".join(heirs)
     them = "it" if len(heirs) == 1 else "them"
     return (
-        f" (layer{'s' if len(heirs) > 1 else ''} {names} extend{'' if len(heirs) > 1 else 's'} "
+        f"layer{'s' if len(heirs) > 1 else ''} {names} extend{'' if len(heirs) > 1 else 's'} "
         f"it and would inherit the value: write separation in {them} too, or put the margin in "
-        f"a new layer that extends {layer.name})"
+        f"a new layer that extends {layer.name}"
     )
 
 
@@ -216,12 +218,18 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
                 f"δ_r = √(δ_s² − (v_max·c_r)²) = {fmt.km(delta_r)} is how close the global plan "
                 f"of layer {g.name} may bring them between its samples (eq. 32, δ_s = "
                 f"{fmt.km(kept)})"
+                if v_c < kept
+                else f"the global plan of layer {g.name} may pass a head-on pair through each "
+                f"other between its samples: v_max·c_r = {fmt.km(v_c)} is not below δ_s = "
+                f"{fmt.km(kept)}, so eq. 32 has no δ_r"
             )
         delta_d = delta_r - 2.0 * r_s  # eq. 33
         if delta_d >= delta * (1.0 - REL_TOL):
             continue
         formula = f"eq. 33: δ_d = δ_r − 2·r_s = {fmt.km(delta_r)} − 2 × {fmt.km(r_s)}"
-        if delta_d > 0:
+        if delta_r <= 0:
+            closest = "arbitrarily close (eq. 32 has no δ_r: see the note)"
+        elif delta_d > 0:
             closest = (
                 f"within {fmt.km(delta_d)} of each other ({formula}), below the "
                 f"{fmt.km(delta)} minimum"
@@ -234,7 +242,8 @@ def check_local_separation(scenario: Scenario) -> Iterator[Diagnostic]:
             f"aircraft may come {closest}",
             span,
             f"set separation {fmt.km_ceil(eq34_margin(delta, r_s, g))} in layer {g.name} "
-            f"(eq. 34){inheritance_note(scenario, g)}, or turn `separation on` in layer "
+            f"(eq. 34{'; ' + heirs if (heirs := inheritance_note(scenario, g)) else ''}), or turn "
+            "`separation on` in layer "
             f"{local.name}: the aircraft "
             "are then planned together on the local level too (the thesis's scenario 8)",
             [between],
@@ -257,7 +266,9 @@ def check_closest_approach_use(scenario: Scenario) -> Iterator[Diagnostic]:
             CLOSEST_APPROACH_WITHOUT_SEPARATION,
             f"layer {layer.name} has closest_approach on, which does nothing here: {why}",
             layer.span_of("closest_approach"),
-            f"turn `separation on` in layer {layer.name}, or remove closest_approach",
+            "remove closest_approach"
+            if len(scenario.aircraft) < 2
+            else f"turn `separation on` in layer {layer.name}, or remove closest_approach",
         )
         findings.append((found, use.controller_name))
     yield from grouped(findings)

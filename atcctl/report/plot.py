@@ -814,7 +814,9 @@ def _draw_global_inputs(
             first.append(np.asarray(inputs[0], dtype=np.float64))
     for name, (times, first) in by_aircraft.items():
         style = styles.get((i, name))
-        t = time.of([*times, times[-1] + period_ms])
+        # held until the next solve; the last one until the end of the run at most
+        end_ms = min(times[-1] + period_ms, int(r.plant_times_ms[-1]))
+        t = time.of([*times, max(end_ms, times[-1])])
         u = np.vstack([*first, first[-1]])
         for ax, values, what in (
             (accel_ax, u[:, 0], "accel"),

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from atcctl.lang.schema import SCHEMAS
-from atcctl.sweep import Axis, SweepResult
+from atcctl.sweep import Axis, Point, SweepResult
 from atcctl.units import Dimension
 
 SI_UNITS = {
@@ -60,23 +60,32 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
     fig = Figure(figsize=(8, 6), constrained_layout=True)
     top, bottom = fig.subplots(2, 1, sharex=True)
     groups: dict[tuple[tuple[str, str], ...], list[tuple[float, list[dict[str, Any]]]]] = {}
-    for k, r in enumerate(result.points):
-        found = [sw.points[k].result for sw in repeats if k < len(sw.points)]
-        complete = [doc for doc in found if doc is not None]
-        if len(complete) < len(found):
-            continue
-        x = position[r.point.settings[0][1]]
-        groups.setdefault(r.point.settings[1:], []).append((x, complete))
+    # the repeats' runs of each grid point, matched by its index (a sweep stopped early lists
+    # only the points that ran); failed runs are left out
+    runs: dict[int, tuple[Point, list[dict[str, Any]]]] = {}
+    for sw in repeats:
+        for r in sw.points:
+            _, docs = runs.setdefault(r.point.index, (r.point, []))
+            if r.result is not None:
+                docs.append(r.result)
+    for index in sorted(runs):
+        point, docs = runs[index]
+        if docs:
+            groups.setdefault(point.settings[1:], []).append((position[point.settings[0][1]], docs))
     several = len(repeats) > 1
     for rest, rows in groups.items():
         rows.sort(key=lambda row: row[0])
         label = ", ".join(f"{k}={v}" for k, v in rest)
-        xs = [x for x, _ in rows]
-        reductions = [[doc["reduction_vs_sl_ac"] for doc in docs] for _, docs in rows]
-        if all(isinstance(v, float) for vs in reductions for v in vs):
-            spreads = np.array([_spread([100 * v for v in vs]) for vs in reductions])
+        # reductions of runs stopped early (or without SL-AC) are None: those are left out
+        reduced = [
+            (x, [100 * v for doc in docs if isinstance(v := doc["reduction_vs_sl_ac"], float)])
+            for x, docs in rows
+        ]
+        reduced = [(x, values) for x, values in reduced if values]
+        if reduced:
+            spreads = np.array([_spread(values) for _, values in reduced])
             top.errorbar(
-                xs,
+                [x for x, _ in reduced],
                 spreads[:, 0],
                 yerr=spreads[:, 1:].T if several else None,
                 fmt="o-",

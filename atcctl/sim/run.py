@@ -62,23 +62,38 @@ class RunResult:
     log: Path | None
 
 
+@dataclass
+class _Stop:
+    """What Ctrl-C has asked of a run: ``requested`` to stop after the current instant;
+    ``closing`` once the run is writing its metrics and closing its log, when Ctrl-C waits."""
+
+    requested: bool = False
+    closing: bool = False
+
+    def asked(self) -> bool:
+        return self.requested
+
+
 @contextmanager
-def _sigint_stops() -> Iterator[Callable[[], bool]]:
+def _sigint_stops() -> Iterator[_Stop]:
     """While running, Ctrl-C asks the run to stop after the current instant (it must not land
-    in the middle of a log write); a second Ctrl-C interrupts at once, as usual."""
-    requested = [False]
+    in the middle of a log write); a second Ctrl-C interrupts at once, as usual, unless the run
+    is already closing its log: that takes a moment, and an interrupted close would lose it."""
+    stop = _Stop()
     if threading.current_thread() is not threading.main_thread():
-        yield lambda: requested[0]
+        yield stop
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
-        if requested[0]:
+        if stop.closing:
+            return
+        if stop.requested:
             raise KeyboardInterrupt
-        requested[0] = True
+        stop.requested = True
 
     previous = signal.signal(signal.SIGINT, handler)
     try:
-        yield lambda: requested[0]
+        yield stop
     finally:
         signal.signal(signal.SIGINT, previous)
 
@@ -231,17 +246,19 @@ def run(
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
     interrupted = False
     # Whatever ends the run (the end, Ctrl-C, a failure), the log gets the metrics of what ran
-    # and is closed; the SIGINT handler stays in place until then, so a Ctrl-C cannot cut it.
-    with _sigint_stops() as asked:
+    # and is closed; the SIGINT handler stays in place until then and ignores Ctrl-C while the
+    # run closes, so a Ctrl-C cannot cut it.
+    with _sigint_stops() as stop:
         try:
             try:
-                scheduler.run(end_ms, stop=lambda: asked() or not plant.active.any())
-                interrupted = asked()
+                scheduler.run(end_ms, stop=lambda: stop.asked() or not plant.active.any())
+                interrupted = stop.asked()
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
             if interrupted and log is not None:
                 log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
         finally:
+            stop.closing = True  # from here a Ctrl-C waits for the log to be closed
             path = rec.path()
             metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers)
             metrics["interrupted"] = interrupted

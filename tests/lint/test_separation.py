@@ -18,7 +18,7 @@ def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
     assert found.message == (
         "layer rough checks separation every 30 s, more than δ/(2·v_max) = 23.1 s at 200 m/s "
         "(eq. 31): aircraft can lose separation between samples; holding 9.26 km would need a "
-        "14.6 km constraint (eq. 34 with r_s = 2.00 km)"
+        "14.55 km constraint (eq. 34 with r_s = 2.00 km)"
     )
     # blc only: blc-sep's local layer keeps separation itself, and the plant flies its plans
     assert found.notes == ("in controller blc",)
@@ -34,7 +34,7 @@ def test_single_level_margin_has_no_setpoint_radius(build: Builder) -> None:
     rough = build.layer("rough", 30, 8)  # separation on by default: single-level, 2 aircraft
     [found] = check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
     # √(9.26² + 6²) = 11.03 km.
-    assert found.message.endswith("holding 9.26 km would need a 11.0 km constraint (eq. 34)")
+    assert found.message.endswith("holding 9.26 km would need a 11.03 km constraint (eq. 34)")
 
 
 def test_closest_approach_holds_separation_between_samples(build: Builder) -> None:
@@ -228,7 +228,9 @@ def test_closest_approach_where_separation_is_off_does_nothing() -> None:
         + ROUGH.replace("}", "closest_approach on }")
         + "controller sl { layer rough }\n"
     )
-    assert only(alone, "W232")[0].message.endswith("there is only one aircraft")
+    [lonely] = only(alone, "W232")
+    assert lonely.message.endswith("there is only one aircraft")
+    assert lonely.hint == "remove closest_approach"  # separation is on: nothing to turn on
     coupled = lint_text(
         HEAD_ON + ROUGH + "layer detailed extends rough { period 10 s  horizon 4"
         "  separation on  closest_approach on }\n" + BLC
@@ -242,7 +244,7 @@ def test_the_margin_hint_warns_of_a_local_layer_that_would_inherit_it() -> None:
     )
     [found] = only(inherits, "W231")
     assert found.hint is not None and found.hint.startswith(
-        "set separation 12.0 km in layer rough (eq. 34) (layer detailed extends it and would "
+        "set separation 12.0 km in layer rough (eq. 34; layer detailed extends it and would "
         "inherit the value: write separation in it too, or put the margin in a new layer that "
         "extends rough), or"
     )
@@ -309,3 +311,17 @@ def test_the_w230_hint_names_the_layers_that_would_inherit_the_margin() -> None:
         )
         in w230.hint
     )
+
+
+def test_a_global_period_too_long_for_eq32_says_so(build: Builder) -> None:
+    # 120 s at 200 m/s: v·c_r = 24 km > δ, so eq. 32 has no δ_r (scenario 6's global layer)
+    rough = build.layer("rough", 120, 5)
+    local = build.layer("local", 30, None)
+    blc = build.bilevel("blc", rough, local, radius_km=3.5, n_aircraft=2)
+    [found] = check_local_separation(build.scenario(two_head_on(build), [], [blc]))
+    assert found.message.endswith("may come arbitrarily close (eq. 32 has no δ_r: see the note)")
+    assert found.notes[0] == (
+        "the global plan of layer rough may pass a head-on pair through each other between its "
+        "samples: v_max·c_r = 24.0 km is not below δ_s = 9.26 km, so eq. 32 has no δ_r"
+    )
+    assert found.hint is not None and found.hint.startswith("set separation 29.0 km in layer rough")

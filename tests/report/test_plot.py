@@ -396,3 +396,17 @@ def test_controls_overlay_the_global_plans_first_inputs(
     single = plot.controls([sl_ac], tmp_path / "s.png")
     assert gids(single, "global-input:") == []
     assert "global plan" not in single.get_suptitle()
+
+
+def test_compare_plots_that_cannot_be_written_stop_before_running(tmp_path: Path) -> None:
+    scenario = tmp_path / "case.atc"
+    scenario.write_text(OBSTACLE)
+    plots = tmp_path / "plots"
+    (plots / "case.trajectory.png").mkdir(parents=True)
+    result = invoke(
+        "compare", str(scenario), "--controllers", "blc,sl-rc", "--out", str(tmp_path / "logs"),
+        "--plots", str(plots),
+    )  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert "case.trajectory.png' is a directory" in result.stderr
+    assert not (tmp_path / "logs").exists() or not list((tmp_path / "logs").iterdir())

@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.container import ErrorbarContainer
+from matplotlib.figure import Figure
 
 from atcctl.report.sweep_plot import si_unit, sweep_plot
-from atcctl.sweep import SweepResult, parse_axis, sweep
+from atcctl.sweep import PointResult, SweepResult, grid, parse_axis, sweep
 from tests.test_sweep import SMALL
 
 
@@ -73,3 +74,37 @@ def test_one_sweep_plots_its_own_values(repeats: list[SweepResult], tmp_path: Pa
 )
 def test_the_axis_unit_is_the_settings_si_unit(text: str, unit: str | None) -> None:
     assert si_unit(parse_axis(text)) == unit
+
+
+def made_up(reductions: dict[int, float | None]) -> SweepResult:
+    """A sweep of rough.period=60,90,120 whose points (by index) have these reductions."""
+    axis = parse_axis("rough.period=60,90,120")
+    points = {p.index: p for p in grid([axis])}
+    layer = {"role": "global", "layer": "rough", "horizon": 4, "mean_s": 0.01, "max_s": 0.02}
+    return SweepResult(
+        [axis],
+        [
+            PointResult(points[k], {"reduction_vs_sl_ac": r, "compute": {"layers": [layer]}})
+            for k, r in reductions.items()
+        ],
+        {},
+    )
+
+
+def plotted(fig: Figure) -> tuple[list[float], list[float]]:
+    (bars,) = [c for c in fig.axes[0].containers if isinstance(c, ErrorbarContainer)]
+    x, y = bars.lines[0].get_data()
+    return list(np.asarray(x, dtype=float)), list(np.asarray(y, dtype=float))
+
+
+def test_repeats_are_matched_by_grid_point_and_stopped_runs_left_out(tmp_path: Path) -> None:
+    whole = made_up({0: 0.1, 1: 0.2, 2: 0.3})
+    stopped_early = made_up({0: 0.1, 2: 0.3})  # point 1 never ran
+    with_a_stopped_run = made_up({0: 0.1, 1: None, 2: 0.5})  # point 1 stopped: no reduction
+    fig = sweep_plot([whole, stopped_early, with_a_stopped_run], tmp_path / "m.png", "made up")
+    x, y = plotted(fig)
+    assert x == [60.0, 90.0, 120.0]
+    assert y == pytest.approx([10.0, 20.0, 30.0])  # 90: the one run that has it, not 25
+    only_stopped = made_up({0: 0.1, 1: None, 2: 0.3})
+    x, y = plotted(sweep_plot(only_stopped, tmp_path / "s.png", "made up"))
+    assert x == [60.0, 120.0] and y == pytest.approx([10.0, 30.0])

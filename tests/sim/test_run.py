@@ -208,3 +208,20 @@ def test_a_ctrl_c_in_the_middle_of_logging_leaves_a_log_equal_to_the_run(
     compiled = compile_source(logged.source, logged.path)
     assert compiled.scenario is not None
     assert metrics_from_log(logged, compiled.scenario) == result.metrics
+
+
+def test_ctrl_c_stops_then_interrupts_but_waits_while_the_run_closes() -> None:
+    import os
+    import signal
+
+    from atcctl.sim.run import _sigint_stops
+
+    with _sigint_stops() as stop:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert stop.asked()  # the first asks the run to stop after the current instant
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)  # a second interrupts at once
+        stop.closing = True
+        os.kill(os.getpid(), signal.SIGINT)  # while closing the log it waits
+        assert stop.asked()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
