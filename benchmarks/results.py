@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import itertools
 import math
 import os
 import platform
@@ -33,6 +32,14 @@ from atcctl.lint.common import intrusion_bound
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import BiLevel, Scenario
 from atcctl.report import plot
+from atcctl.report.measures import (
+    bow,
+    farthest_from_setpoints,
+    level_disagreement,
+    turn_reversals,
+    turning_deg,
+    y_at_x,
+)
 from atcctl.report.summary import add_reductions, result_document
 from atcctl.report.sweep_plot import sweep_plot
 from atcctl.sim.run import run
@@ -42,7 +49,6 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 OUT = EXAMPLES / "results"
 PAGE = EXAMPLES / "RESULTS.md"
-DEG = math.pi / 180
 NOISE = 0.2  # run-to-run spread of a run's total compute on this shared machine (measured)
 SWEEP_REPEATS = 3
 
@@ -114,99 +120,6 @@ def plots(case: Case, controllers: Sequence[str], kinds: Sequence[str]) -> list[
         makers[kind](runs, target, list(controllers))
         written.append(target.name)
     return written
-
-
-# --- measures for the findings -------------------------------------------------------------
-
-
-def turn_reversals(log: LoggedRun, threshold_deg_s: float = 0.02) -> int:
-    """How often an aircraft's applied turn rate changes direction (|β| above a threshold)."""
-    total = 0
-    for j in range(len(log.names)):
-        beta = log.inputs[:, j, 1] / DEG
-        signs = np.sign(beta[np.abs(beta) > threshold_deg_s])
-        total += int(np.count_nonzero(np.diff(signs)))
-    return total
-
-
-def turning_deg(log: LoggedRun) -> float:
-    """∫|β| dt over the run, degrees: how much the path curves."""
-    dt = np.diff(log.plant_times_ms) / 1000.0
-    beta = np.abs(np.nan_to_num(log.inputs[:-1, :, 1])) / DEG
-    return float(np.sum(beta * dt[:, None]))
-
-
-ASKED = 0.01  # m/s²: a smaller planned acceleration is holding the speed
-
-
-def level_disagreement(log: LoggedRun) -> tuple[int, int]:
-    """(global periods in which the local layer did not follow the speed change the global plan
-    asked for, periods in which the global plan asked for one). The global plan asks when its
-    first acceleration is more than ASKED; the local layer follows when its mean applied
-    acceleration over the period goes the same way by at least half as much."""
-    globals_ = [p for p in log.plans if p["role"] == "global"]
-    times = log.plant_times_ms
-    asked = ignored = 0
-    for a, b in itertools.pairwise(globals_):
-        planned = np.asarray(a["inputs"], dtype=float)[:, 0, 0]
-        inside = (times >= a["t_ms"]) & (times < b["t_ms"])
-        applied = np.nanmean(log.inputs[inside, :, 0], axis=0)
-        for p, q in zip(planned, applied, strict=True):
-            if abs(p) > ASKED:
-                asked += 1
-                ignored += int(q * np.sign(p) < abs(p) / 2)
-    return ignored, asked
-
-
-def farthest_from_setpoints(log: LoggedRun) -> float:
-    """The plant's largest distance from a setpoint at that setpoint's time (the latest
-    update of each), over every aircraft and setpoint, m."""
-    index = {int(t): k for k, t in enumerate(log.plant_times_ms)}
-    in_force: dict[tuple[int, int], list[float]] = {}
-    for doc in log.setpoints:
-        for j, positions in enumerate(doc["positions"]):
-            for k, t_ms in enumerate(doc["times_ms"]):
-                in_force[j, t_ms] = positions[k]
-    distances = [
-        math.dist(log.states[index[t], j, :2], xy)
-        for (j, t), xy in in_force.items()
-        if t in index and not np.isnan(log.states[index[t], j, 0])
-    ]
-    assert distances, "no setpoint was reached"
-    return max(distances)
-
-
-def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
-    """Aircraft 0 from start_ms to end_ms: (largest distance of its path from the straight line
-    joining the path's ends, largest distance of the setpoints in force there from that line), m.
-    Where the shortest path is straight, the first is the curve the thesis sees in Figs. 11 and 17;
-    the second is the global plan's own."""
-    inside = (log.plant_times_ms >= start_ms) & (log.plant_times_ms <= end_ms)
-    path = log.states[inside, 0, :2]
-    chord = path[-1] - path[0]
-    normal = np.array([-chord[1], chord[0]]) / math.hypot(*chord)
-    in_force: dict[int, list[float]] = {}  # the latest update wins, as the local layer sees it
-    for doc in log.setpoints:
-        for k, t_ms in enumerate(doc["times_ms"]):
-            if start_ms <= t_ms <= end_ms:
-                in_force[t_ms] = doc["positions"][0][k]
-    assert len(path) > 1 and in_force, f"no plant path or setpoints in {start_ms}..{end_ms} ms"
-    setpoints = np.array(list(in_force.values()))
-    return (
-        float(np.max(np.abs((path - path[0]) @ normal))),
-        float(np.max(np.abs((setpoints - path[0]) @ normal))),
-    )
-
-
-def y_at_x(log: LoggedRun, j: int, x_m: float) -> float | None:
-    xs, ys = log.states[:, j, 0], log.states[:, j, 1]
-    ok = ~np.isnan(xs)
-    xs, ys = xs[ok], ys[ok]
-    for k in range(len(xs) - 1):
-        if (xs[k] - x_m) * (xs[k + 1] - x_m) <= 0 and xs[k] != xs[k + 1]:
-            f = (x_m - xs[k]) / (xs[k + 1] - xs[k])
-            return float(ys[k] + f * (ys[k + 1] - ys[k]))
-    return None
 
 
 # --- the page ----------------------------------------------------------------------------------

@@ -16,15 +16,14 @@ have the same length: the speed stays at 200 m/s and both arrive at the same tim
 Variant: the first 45 min (an exact prefix of the full run), past the first forbidden area and into
 the second.
 
-Measures: the disagreement is counted per global period, between the global plan's first
-acceleration and the mean acceleration the local layer applied over the period (as on the results
-page; the controls plot draws the two). Besides the bow, the
+Measures (atcctl.report.measures, the results page's own): the disagreement is counted per global
+period, between the global plan's first acceleration and the mean acceleration the local layer
+applied over the period (the controls plot draws the two). Besides the bow, the
 plant's total heading change ∫|β| dt and its mean distance from the setpoints at their times.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -32,6 +31,7 @@ import pytest
 
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.model.scenario import BiLevel, Scenario, Target
+from atcctl.report.measures import bow, level_disagreement
 from atcctl.sim.run import RunResult
 from tests.findings.variants import fly, sample_index, turned_rad, variant
 
@@ -61,24 +61,6 @@ def bilevel(result: RunResult) -> BiLevel:
     return result.controller
 
 
-def disagreements(result: RunResult, logged: LoggedRun) -> tuple[int, int]:
-    """(global periods in which the local layer did not follow the speed change the global plan
-    asked for, periods in which it asked for one): the plan asks when its first acceleration is
-    more than ACCEL_THRESHOLD; the local layer follows when its mean applied acceleration over
-    the period goes the same way by at least half as much."""
-    plans = [doc for doc in logged.plans if doc["role"] == "global"]
-    times = result.path.times_ms
-    asked = ignored = 0
-    for doc, following in itertools.pairwise(plans):
-        planned = doc["inputs"][0][0][0]
-        inside = (times >= doc["t_ms"]) & (times < following["t_ms"])
-        applied = float(np.nanmean(result.path.inputs[inside, 0, 0]))
-        if abs(planned) > ACCEL_THRESHOLD:
-            asked += 1
-            ignored += int(applied * math.copysign(1.0, planned) < abs(planned) / 2)
-    return ignored, asked
-
-
 def test_the_variants_differ_as_the_example_says(
     runs: dict[str, tuple[RunResult, LoggedRun]],
 ) -> None:
@@ -102,12 +84,12 @@ def test_feedback_with_a_wider_local_bound_makes_the_levels_disagree(
     assert max(starts) > top + 10.0
     # the effect: the global plan asks to slow down in (nearly) every period, and the local
     # layer does not follow in most of them ...
-    ignored, asked = disagreements(result, logged)
+    ignored, asked = level_disagreement(logged, ACCEL_THRESHOLD)
     periods = len([doc for doc in logged.plans if doc["role"] == "global"]) - 1
     assert periods >= 8 and asked >= periods - 1
     assert ignored >= asked / 2
     # ... where the same BLC with equal bounds never asks for a speed change at all
-    assert disagreements(*runs["blc"]) == (0, 0)
+    assert level_disagreement(runs["blc"][1], ACCEL_THRESHOLD) == (0, 0)
 
 
 def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:
@@ -128,32 +110,10 @@ def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:
 BETWEEN_AREAS_MS = (1_200_000, 2_700_000)
 
 
-def bow(result: RunResult, logged: LoggedRun) -> tuple[float, float]:
-    """(largest distance of the plant path from the straight line joining its positions at the
-    ends of BETWEEN_AREAS_MS, largest distance of the setpoints in force there from that line)."""
-    start, end = BETWEEN_AREAS_MS
-    times = result.path.times_ms
-    inside = (times >= start) & (times <= end)
-    path = result.path.states[inside, 0, :2]
-    chord = path[-1] - path[0]
-    normal = np.array([-chord[1], chord[0]]) / math.hypot(*chord)
-    in_force: dict[int, list[float]] = {}  # the latest update wins, as the local layer sees it
-    for doc in logged.setpoints:
-        for k, t_ms in enumerate(doc["times_ms"]):
-            if start <= t_ms <= end:
-                in_force[t_ms] = doc["positions"][0][k]
-    assert len(in_force) >= 5
-    setpoints = np.array(list(in_force.values()))
-    return (
-        float(np.max(np.abs((path - path[0]) @ normal))),
-        float(np.max(np.abs((setpoints - path[0]) @ normal))),
-    )
-
-
 def test_target_next_removes_the_curvature(runs: dict[str, tuple[RunResult, LoggedRun]]) -> None:
     next_, final = runs["blc"], runs["blc-feedback"]
-    bow_next, setpoints_next = bow(*next_)
-    bow_final, setpoints_final = bow(*final)
+    bow_next, setpoints_next = bow(next_[1], *BETWEEN_AREAS_MS)
+    bow_final, setpoints_final = bow(final[1], *BETWEEN_AREAS_MS)
     # target final: the path bows further than the global plan asks, by kilometres
     assert bow_final > setpoints_final + 1000.0
     # target next: a quarter of that at most, and no further than the setpoints in force
