@@ -52,20 +52,32 @@ def level_disagreement(log: LoggedRun, asked_mps2: float = ASKED) -> tuple[int, 
     return ignored, asked
 
 
-def farthest_from_setpoints(log: LoggedRun) -> float:
-    """The plant's largest distance from a setpoint at that setpoint's time (the latest
-    update of each), over every aircraft and setpoint, m."""
-    index = {int(t): k for k, t in enumerate(log.plant_times_ms)}
+def setpoints_in_force(log: LoggedRun) -> dict[tuple[int, int], list[float]]:
+    """Every setpoint position (m) by (aircraft index, time ms), as last updated: setpoints are
+    published ahead of their time, and the latest update is the one the local layer flies to."""
     in_force: dict[tuple[int, int], list[float]] = {}
     for doc in log.setpoints:
         for j, positions in enumerate(doc["positions"]):
             for k, t_ms in enumerate(doc["times_ms"]):
                 in_force[j, t_ms] = positions[k]
-    distances = [
+    return in_force
+
+
+def setpoint_distances(log: LoggedRun) -> list[float]:
+    """The plant's distance from each setpoint it reached, at that setpoint's time, m, in order
+    of aircraft and time."""
+    index = {int(t): k for k, t in enumerate(log.plant_times_ms)}
+    return [
         math.dist(log.states[index[t], j, :2], xy)
-        for (j, t), xy in in_force.items()
+        for (j, t), xy in sorted(setpoints_in_force(log).items())
         if t in index and not np.isnan(log.states[index[t], j, 0])
     ]
+
+
+def farthest_from_setpoints(log: LoggedRun) -> float:
+    """The plant's largest distance from a setpoint at that setpoint's time, over every
+    aircraft and setpoint, m."""
+    distances = setpoint_distances(log)
     if not distances:
         raise ValueError("no setpoint was reached")
     return max(distances)
@@ -80,14 +92,12 @@ def bow(log: LoggedRun, start_ms: int, end_ms: int) -> tuple[float, float]:
     path = log.states[inside, 0, :2]
     chord = path[-1] - path[0]
     normal = np.array([-chord[1], chord[0]]) / math.hypot(*chord)
-    in_force: dict[int, list[float]] = {}  # the latest update wins, as the local layer sees it
-    for doc in log.setpoints:
-        for k, t_ms in enumerate(doc["times_ms"]):
-            if start_ms <= t_ms <= end_ms:
-                in_force[t_ms] = doc["positions"][0][k]
+    in_force = [
+        xy for (j, t), xy in setpoints_in_force(log).items() if j == 0 and start_ms <= t <= end_ms
+    ]
     if len(path) < 2 or not in_force:
         raise ValueError(f"no plant path or no setpoints in {start_ms}..{end_ms} ms")
-    setpoints = np.array(list(in_force.values()))
+    setpoints = np.array(in_force)
     return (
         float(np.max(np.abs((path - path[0]) @ normal))),
         float(np.max(np.abs((setpoints - path[0]) @ normal))),

@@ -18,8 +18,9 @@ import pytest
 
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.model.scenario import BiLevel, Scenario
+from atcctl.report.measures import setpoint_distances
 from atcctl.sim.run import RunResult
-from tests.findings.variants import fly, sample_index, sign_changes, turned_rad, variant
+from tests.findings.variants import fly, sign_changes, turned_rad, variant
 
 EXAMPLE = "scenario2_weights.atc"
 TURN_THRESHOLD = math.radians(0.05)  # rad/s: smaller turn rates are flying straight
@@ -87,17 +88,9 @@ def test_bl_dc_with_effort_weights_follows_the_global_plan(
     spec = result.controller
     assert isinstance(spec, BiLevel)
     # every setpoint as last published (setpoints are published before their time)
-    setpoints: dict[int, tuple[float, float]] = {}
-    for doc in logged.setpoints:
-        for k, t_ms in enumerate(doc["times_ms"]):
-            setpoints[t_ms] = tuple(doc["positions"][0][k])
-    index = sample_index(result)
-    reached = [t for t in sorted(setpoints) if t in index]
-    assert len(reached) >= 20
-    for t_ms in reached:
-        x, y = result.path.states[index[t_ms], 0, :2]
-        sx, sy = setpoints[t_ms]
-        assert math.hypot(x - sx, y - sy) <= spec.setpoints.radius_m + 1.0, t_ms
+    distances = setpoint_distances(logged)
+    assert len(distances) >= 20
+    assert max(distances) <= spec.setpoints.radius_m + 1.0
 
 
 def test_the_contrast_blc_wf_does_oscillate(

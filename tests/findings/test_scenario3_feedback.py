@@ -24,16 +24,14 @@ plant's total heading change ∫|β| dt and its mean distance from the setpoints
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.model.scenario import BiLevel, Scenario, Target
-from atcctl.report.measures import bow, level_disagreement
+from atcctl.report.measures import bow, level_disagreement, setpoint_distances
 from atcctl.sim.run import RunResult
-from tests.findings.variants import fly, sample_index, turned_rad, variant
+from tests.findings.variants import fly, turned_rad, variant
 
 EXAMPLE = "scenario3_feedback.atc"
 NAMES = ("blc", "blc-feedback", "blc-wide")
@@ -93,16 +91,7 @@ def test_feedback_with_a_wider_local_bound_makes_the_levels_disagree(
 
 
 def mean_setpoint_distance(result: RunResult, logged: LoggedRun) -> float:
-    setpoints: dict[int, tuple[float, float]] = {}
-    for doc in logged.setpoints:
-        for k, t_ms in enumerate(doc["times_ms"]):
-            setpoints[t_ms] = tuple(doc["positions"][0][k])
-    index = sample_index(result)
-    distances = [
-        math.hypot(*(result.path.states[index[t], 0, :2] - np.array(setpoints[t])))
-        for t in sorted(setpoints)
-        if t in index
-    ]
+    distances = setpoint_distances(logged)
     assert len(distances) >= 8
     return float(np.mean(distances))
 
