@@ -19,9 +19,11 @@ from atcctl.cli_common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_USAGE,
+    check_file_target,
     check_picture,
     consoles,
     ensure_directory,
+    fail,
     no_such_controller,
 )
 from atcctl.cli_sweep import sweep_command
@@ -174,8 +176,7 @@ def _load(path: Path, err: Console) -> Scenario:
     try:
         report = check_file(path)
     except OSError as e:
-        err.print(f"[bold red]error[/bold red]: cannot read '{path}': {e.strerror or e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"cannot read '{path}': {e.strerror or e}") from None
     if report.scenario is None:
         for d in report.diagnostics:
             err.print(render(d, {report.path: report.source}))
@@ -206,19 +207,12 @@ def _controller(scenario: Scenario, name: str | None, err: Console) -> Controlle
 
 def _writable(path: Path, err: Console) -> None:
     """Make sure the log ``path`` can be written before the run starts, not after it."""
-    if path.is_dir():
-        err.print(
-            f"[bold red]error[/bold red]: --out '{path}' is a directory; give a file name, "
-            "e.g. runs/x.mcap"
-        )
-        raise typer.Exit(EXIT_USAGE)
-    ensure_directory(path.parent, "the log's directory", err)
+    check_file_target(path, err, f"--out '{path}'", "runs/x.mcap", "the log's directory")
     try:
         with path.open("ab"):
             pass
     except OSError as e:
-        err.print(f"[bold red]error[/bold red]: cannot write the log '{path}': {e.strerror or e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"cannot write the log '{path}': {e.strerror or e}") from None
 
 
 def _run_one(
@@ -358,8 +352,7 @@ def compare(
         for p in written:
             stdout.print(f"plot: {p}")
     if plot_error is not None:
-        err.print(f"[bold red]error[/bold red]: {plot_error}")
-        raise typer.Exit(EXIT_USAGE)
+        raise fail(err, plot_error)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
 
 
@@ -390,17 +383,16 @@ def _read(log: Path, err: Console) -> LoggedRun:
     try:
         logged = read_log(log)
     except OSError as e:
-        err.print(f"[bold red]error[/bold red]: cannot read '{log}': {e.strerror or e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"cannot read '{log}': {e.strerror or e}") from None
     except LogError as e:
-        err.print(f"[bold red]error[/bold red]: {e}")
-        raise typer.Exit(EXIT_ERRORS) from None
+        raise fail(err, str(e), EXIT_ERRORS) from None
     if not logged.model:
-        err.print(
-            f"[bold red]error[/bold red]: {log} holds no run record: the run was killed "
-            "before it logged anything, or this is not an atcctl log"
+        raise fail(
+            err,
+            f"{log} holds no run record: the run was killed before it logged anything, or this "
+            "is not an atcctl log",
+            EXIT_ERRORS,
         )
-        raise typer.Exit(EXIT_ERRORS)
     if not logged.complete:
         err.print(
             f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what it "
@@ -456,8 +448,7 @@ def plot_command(
     try:
         check_output(out)
     except ValueError as e:
-        err.print(f"[bold red]error[/bold red]: {e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, str(e)) from None
     check_picture(out, err)
     runs = []
     for log in logs:
@@ -471,11 +462,9 @@ def plot_command(
     try:
         plot(kind, runs, out, labels)
     except ValueError as e:
-        err.print(f"[bold red]error[/bold red]: cannot draw a {kind} plot: {e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"cannot draw a {kind} plot: {e}") from None
     except OSError as e:
-        err.print(f"[bold red]error[/bold red]: cannot write '{out}': {e.strerror or e}")
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"cannot write '{out}': {e.strerror or e}") from None
     stdout.print(f"plot: {out}")
 
 

@@ -39,24 +39,28 @@ def no_such_controller(scenario: Scenario, name: str) -> str:
     )
 
 
+def fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
+    """Say what went wrong; the exit to raise with its status: ``raise fail(err, "…")``."""
+    err.print(f"[bold red]error[/bold red]: {message}")
+    return typer.Exit(code)
+
+
 def ensure_directory(path: Path, what: str, err: Console) -> None:
     """Make sure ``path`` is (or can be) a directory before anything runs."""
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        err.print(
-            f"[bold red]error[/bold red]: {what} '{path}' cannot be a directory: {e.strerror or e}"
-        )
-        raise typer.Exit(EXIT_USAGE) from None
+        raise fail(err, f"{what} '{path}' cannot be a directory: {e.strerror or e}") from None
+
+
+def check_file_target(path: Path, err: Console, named: str, example: str, directory: str) -> None:
+    """Make sure a file the command will write (``named`` in messages) is not a directory and
+    that its directory can be, before the work that writes it starts."""
+    if path.is_dir():
+        raise fail(err, f"{named} is a directory; give a file name, e.g. {example}")
+    ensure_directory(path.parent, directory, err)
 
 
 def check_picture(path: Path, err: Console) -> None:
-    """Make sure the picture ``path`` can be written (its directory, not a directory itself)
-    before the work that draws it starts."""
-    if path.is_dir():
-        err.print(
-            f"[bold red]error[/bold red]: '{path}' is a directory; give a file name, e.g. "
-            f"{path / 'plot.png'}"
-        )
-        raise typer.Exit(EXIT_USAGE)
-    ensure_directory(path.parent, "the picture's directory", err)
+    """Make sure the picture ``path`` can be written before the work that draws it starts."""
+    check_file_target(path, err, f"'{path}'", str(path / "plot.png"), "the picture's directory")

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -17,9 +16,9 @@ from atcctl.cli_common import (
     EXIT_ERRORS,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    EXIT_USAGE,
     consoles,
     ensure_directory,
+    fail,
     no_such_controller,
 )
 from atcctl.diagnostics import did_you_mean, summary_line
@@ -27,11 +26,6 @@ from atcctl.lang.source import read_source
 from atcctl.model.resolve import derive_controller
 from atcctl.report.render import render
 from atcctl.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
-
-
-def _fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
-    err.print(f"[bold red]error[/bold red]: {message}")
-    return typer.Exit(code)
 
 
 def sweep_command(
@@ -60,27 +54,27 @@ def sweep_command(
     try:
         source, problems = read_source(file)
     except OSError as e:
-        raise _fail(err, f"cannot read '{file}': {e.strerror or e}") from None
+        raise fail(err, f"cannot read '{file}': {e.strerror or e}") from None
     if source is None:
-        raise _fail(err, problems[0].message, EXIT_ERRORS)
+        raise fail(err, problems[0].message, EXIT_ERRORS)
     try:
         axes = [parse_axis(s) for s in settings]
     except SweepError as e:
-        raise _fail(err, str(e)) from None
+        raise fail(err, str(e)) from None
     labels = [a.label for a in axes]
     if len(set(labels)) < len(labels):
         twice = next(label for label in labels if labels.count(label) > 1)
-        raise _fail(err, f"--set {twice} is given twice; give its values once, comma-separated")
+        raise fail(err, f"--set {twice} is given twice; give its values once, comma-separated")
     for axis in axes:
         if len(set(axis.values)) < len(axis.values):
-            raise _fail(err, f"--set {axis.label} repeats a value: {', '.join(axis.values)}")
+            raise fail(err, f"--set {axis.label} repeats a value: {', '.join(axis.values)}")
     if jobs < 1:
-        raise _fail(err, f"--jobs must be at least 1, found {jobs}")
+        raise fail(err, f"--jobs must be at least 1, found {jobs}")
     base = check_source(source, str(file))
     if base.scenario is None:
         for d in base.diagnostics:
             err.print(render(d, {base.path: base.source}))
-        raise _fail(
+        raise fail(
             err, f"{file}: {summary_line(list(base.diagnostics))}; fix it first", EXIT_ERRORS
         )
     names = {b.name for b in base.scenario.layers} | {c.name for c in base.scenario.controllers}
@@ -88,13 +82,13 @@ def sweep_command(
     for axis in axes:
         if axis.name not in names:
             guess = did_you_mean(axis.name, names)
-            raise _fail(
+            raise fail(
                 err,
                 f"--set {axis.label}: the file has no block named '{axis.name}'"
                 + (f"; did you mean '{guess}'?" if guess else ""),
             )
     if derive_controller(base.scenario, controller) is None:
-        raise _fail(err, no_such_controller(base.scenario, controller))
+        raise fail(err, no_such_controller(base.scenario, controller))
     # Every point is checked before any runs: a bad value is reported at once, with its place.
     bad = False
     for point in grid(axes):
@@ -111,7 +105,7 @@ def sweep_command(
             for d in errors:
                 err.print(render(d, sources))
     if bad:
-        raise _fail(err, "some points of the grid do not compile; nothing was run", EXIT_ERRORS)
+        raise fail(err, "some points of the grid do not compile; nothing was run", EXIT_ERRORS)
     ensure_directory(out, "--out", err)
     if plots is not None:
         ensure_directory(plots, "--plots", err)
@@ -154,8 +148,7 @@ def sweep_command(
         try:
             sweep_plot(result, target, f"{base.scenario.title or file.name}: {controller}")
         except OSError as e:  # the results are printed and the logs kept: only the plot is lost
-            err.print(f"[bold red]error[/bold red]: cannot write '{target}': {e.strerror or e}")
-            raise typer.Exit(EXIT_USAGE) from None
+            raise fail(err, f"cannot write '{target}': {e.strerror or e}") from None
         err.print(f"plot: {target}")
     raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_ERRORS if failed else EXIT_OK)
 
