@@ -14,7 +14,6 @@ import itertools
 import multiprocessing
 import signal
 import sys
-import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -28,7 +27,7 @@ from atcctl.check import check_source
 from atcctl.lang.compile import Override
 from atcctl.model.resolve import derive_controller
 from atcctl.sim.results import reduction, result_document
-from atcctl.sim.run import run
+from atcctl.sim.run import on_sigint, run
 
 REFERENCE = "sl-ac"
 
@@ -177,20 +176,14 @@ def _ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool
     running points get it too and stop at their next instant); the second calls
     ``on_second``. Yields whether Ctrl-C was pressed."""
     presses = [0]
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: False
-        return
 
     def handler(signum: int, frame: FrameType | None) -> None:
         presses[0] += 1
         if presses[0] > 1:
             on_second()
 
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
+    with on_sigint(handler):
         yield lambda: presses[0] > 0
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _run_each_in_its_own_process(

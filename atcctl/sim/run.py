@@ -62,6 +62,20 @@ class RunResult:
     log: Path | None
 
 
+@contextmanager
+def on_sigint(handler: Callable[[int, FrameType | None], None]) -> Iterator[None]:
+    """``handler`` takes SIGINT (Ctrl-C) while inside, and the previous one after. Only on the
+    main thread, where Python delivers signals; elsewhere nothing is installed."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 @dataclass
 class _Stop:
     """What Ctrl-C has asked of a run: ``requested`` to stop after the current instant;
@@ -80,9 +94,6 @@ def _sigint_stops() -> Iterator[_Stop]:
     in the middle of a log write); a second Ctrl-C interrupts at once, as usual, unless the run
     is already closing its log: that takes a moment, and an interrupted close would lose it."""
     stop = _Stop()
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
 
     def handler(signum: int, frame: FrameType | None) -> None:
         if stop.closing:
@@ -91,11 +102,8 @@ def _sigint_stops() -> Iterator[_Stop]:
             raise KeyboardInterrupt
         stop.requested = True
 
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
+    with on_sigint(handler):
         yield stop
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def layer_table(spec: Controller) -> list[dict[str, Any]]:
