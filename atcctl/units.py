@@ -69,3 +69,14 @@ EXAMPLES: dict[Dimension, str] = {
     Dimension.TURN_RATE: "deg/s or rad/s",
     Dimension.NONE: "no unit",
 }
+
+
+# How a bare number is read where a quantity is expected (a sweep's --set): in SI, written so.
+SI_UNIT = {
+    Dimension.LENGTH: "m",
+    Dimension.TIME: "s",
+    Dimension.ANGLE: "rad",
+    Dimension.SPEED: "m/s",
+    Dimension.ACCELERATION: "m/s2",
+    Dimension.TURN_RATE: "rad/s",
+}

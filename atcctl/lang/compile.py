@@ -25,6 +25,7 @@ from atcctl.lang.schema import (
     ValueKind,
     article,
     required_keys,
+    setting_of,
 )
 from atcctl.model.resolve import declared_horizon, local_horizon_for, resolve_layer
 from atcctl.model.scenario import (
@@ -46,7 +47,7 @@ from atcctl.model.scenario import (
     Vec2,
     Weights,
 )
-from atcctl.units import EXAMPLES, UNITS, Dimension
+from atcctl.units import EXAMPLES, SI_UNIT, UNITS, Dimension
 
 T = TypeVar("T")
 
@@ -277,11 +278,8 @@ class _Compiler:
     def override_body(self, override: Override, schema: str) -> ast.Body:
         """The override as the body of a block, parsed like file text (so a bad value gets
         the same diagnostics, pointing at the --set text)."""
-        spec_schema, value = schema, override.value.strip()
-        for key in override.keys[:-1]:
-            spec = SCHEMAS[spec_schema].get(key)
-            spec_schema = spec.block if spec is not None and spec.block else spec_schema
-        last = SCHEMAS[spec_schema].get(override.keys[-1])
+        value = override.value.strip()
+        last = setting_of(schema, override.keys)
         if last is not None and last.dimension is not Dimension.NONE and _is_number(value):
             value = f"{value} {SI_UNIT[last.dimension]}"
         text = "".join(f"{k} {{ " for k in override.keys[:-1]) + f"{override.keys[-1]} {value}"
@@ -942,16 +940,6 @@ class _Compiler:
             span=setting.key_span,
             spans=_spans_of(raw),
         )
-
-
-SI_UNIT = {
-    Dimension.LENGTH: "m",
-    Dimension.TIME: "s",
-    Dimension.ANGLE: "rad",
-    Dimension.SPEED: "m/s",
-    Dimension.ACCELERATION: "m/s2",
-    Dimension.TURN_RATE: "rad/s",
-}
 
 
 def _is_number(text: str) -> bool:

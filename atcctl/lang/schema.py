@@ -6,6 +6,7 @@ The grammar accepts any ``key value``; this table gives them meaning, so the com
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -51,6 +52,15 @@ class Key:
 def article(noun: str) -> str:
     """ "a speed", "an acceleration"."""
     return f"{'an' if noun[:1] in 'aeiou' else 'a'} {noun}"
+
+
+def setting_of(schema: str, keys: Sequence[str]) -> Key | None:
+    """The setting that ``keys`` name in a ``schema`` block, nested blocks first (``setpoints``,
+    ``radius``); a key that is not a nested block leaves the path in the block it is in."""
+    for key in keys[:-1]:
+        spec = SCHEMAS[schema].get(key)
+        schema = spec.block if spec is not None and spec.block else schema
+    return SCHEMAS[schema].get(keys[-1])
 
 
 def required_keys(schema: str) -> tuple[str, ...]:

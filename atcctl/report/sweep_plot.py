@@ -11,18 +11,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
-from atcctl.lang.schema import SCHEMAS
+from atcctl.lang.schema import BLOCK_KINDS, setting_of
 from atcctl.sweep import Axis, Point, SweepResult
-from atcctl.units import Dimension
-
-SI_UNITS = {
-    Dimension.LENGTH: "m",
-    Dimension.TIME: "s",
-    Dimension.ANGLE: "rad",
-    Dimension.SPEED: "m/s",
-    Dimension.ACCELERATION: "m/s²",
-    Dimension.TURN_RATE: "rad/s",
-}
+from atcctl.units import SI_UNIT
 
 
 def _number(text: str) -> float | None:
@@ -34,11 +25,11 @@ def _number(text: str) -> float | None:
 
 
 def si_unit(axis: Axis) -> str | None:
-    """The SI unit a bare number for ``axis`` is in (its setting's dimension), if one."""
-    schema = axis.keys[-2] if len(axis.keys) > 1 else None
-    kinds = [schema] if schema in SCHEMAS else ["layer", "aircraft", "forbidden", "scenario"]
-    dimensions = {SCHEMAS[k][axis.keys[-1]].dimension for k in kinds if axis.keys[-1] in SCHEMAS[k]}
-    return SI_UNITS.get(dimensions.pop()) if len(dimensions) == 1 else None
+    """The SI unit a bare number for ``axis`` is in (as --set reads it), if its setting has one
+    dimension in whichever kind of block ``axis.name`` is."""
+    found = {setting_of(kind, axis.keys) for kind in BLOCK_KINDS}
+    dimensions = {spec.dimension for spec in found if spec is not None}
+    return SI_UNIT.get(dimensions.pop()) if len(dimensions) == 1 else None
 
 
 def _spread(values: Sequence[float]) -> tuple[float, float, float]:
