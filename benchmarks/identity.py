@@ -232,8 +232,8 @@ def main() -> int:
                 if diffs:
                     failed += 1
                     print(f"DIFFERENT {label}")
-                    for d in diffs[:20]:
-                        print(f"    {d}")
+                    for line in diffs[:20]:
+                        print(f"    {line}")
                 else:
                     print(f"identical {label}", flush=True)
     if additions:
