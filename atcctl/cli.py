@@ -30,10 +30,11 @@ from atcctl.cli_sweep import sweep_command
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import Override, compile_source
+from atcctl.model.records import ResultDocument, add_reductions
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
-from atcctl.report.summary import add_reductions, compare_table, result_document, run_summary
+from atcctl.report.summary import compare_table, run_summary
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
 from atcctl.sim.run import RunResult, run
@@ -271,10 +272,10 @@ def run_command(
     log = out or _default_log(Path("runs"), file, spec.name)
     _writable(log, err)
     result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
-    doc = result_document(result.metrics, spec.name, spec.derived_from, str(log))
+    doc = ResultDocument(spec.name, spec.derived_from, str(log), result.metrics)
     if as_json:
         stdout.print_json(
-            json.dumps({"file": str(file), "scenario": scenario.title, "results": [doc]})
+            json.dumps({"file": str(file), "scenario": scenario.title, "results": [doc.to_json()]})
         )
     else:
         stdout.print(run_summary(doc, scenario.title or file.name))
@@ -318,21 +319,21 @@ def compare(
         ensure_directory(plots, "--plots", err)
         for kind in _compare_kinds(len(scenario.aircraft)):
             check_picture(plots / f"{file.stem}.{kind}.png", err)
-    results = []
+    results: list[ResultDocument] = []
     logs: list[Path] = []
     interrupted = False
     for spec in specs:
         log = _default_log(out, file, spec.name)
         logs.append(log)
         result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
-        results.append(result_document(result.metrics, spec.name, spec.derived_from, str(log)))
+        results.append(ResultDocument(spec.name, spec.derived_from, str(log), result.metrics))
         if result.interrupted:
             interrupted = True
             skipped = [s.name for s in specs[len(results) :]]
             if skipped:
                 err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
             break
-    add_reductions(results)
+    results = add_reductions(results)
     written: list[Path] = []
     plot_error = None
     if plots is not None:
@@ -341,14 +342,18 @@ def compare(
         except OSError as e:  # the results and logs are kept; only the pictures are lost
             plot_error = f"cannot write the plots in '{plots}': {e.strerror or e}"
     if as_json:
-        document = {"file": str(file), "scenario": scenario.title, "results": results}
+        document = {
+            "file": str(file),
+            "scenario": scenario.title,
+            "results": [r.to_json() for r in results],
+        }
         if plots is not None:
             document["plots"] = [str(p) for p in written]
         stdout.print_json(json.dumps(document))
     else:
         stdout.print(compare_table(results, scenario.title or file.name))
         for r in results:
-            stdout.print(f"[dim]{r['controller']}: {r['log']}[/dim]")
+            stdout.print(f"[dim]{r.controller}: {r.log}[/dim]")
         for p in written:
             stdout.print(f"plot: {p}")
     if plot_error is not None:
@@ -416,10 +421,12 @@ def report(
         raise typer.Exit(EXIT_ERRORS)
     scenario = compiled.scenario
     metrics = metrics_from_log(logged, scenario)
-    doc = result_document(metrics, logged.controller, logged.derived_from, str(log))
+    doc = ResultDocument(logged.controller, logged.derived_from, str(log), metrics)
     if as_json:
         stdout.print_json(
-            json.dumps({"file": logged.path, "scenario": scenario.title, "results": [doc]})
+            json.dumps(
+                {"file": logged.path, "scenario": scenario.title, "results": [doc.to_json()]}
+            )
         )
     else:
         stdout.print(run_summary(doc, scenario.title or logged.path))

@@ -162,10 +162,16 @@ def _document(file: Path, title: str, controller: str, result: SweepResult) -> d
         "interrupted": result.interrupted,
         "axes": [{"name": a.label, "values": list(a.values)} for a in result.axes],
         "points": [
-            {"set": dict(r.point.settings), "errors": r.errors, "result": r.result}
+            {
+                "set": dict(r.point.settings),
+                "errors": r.errors,
+                "result": None if r.result is None else r.result.to_json(),
+            }
             for r in result.points
         ],
-        "references": [r.result for r in result.references.values() if r.result is not None],
+        "references": [
+            r.result.to_json() for r in result.references.values() if r.result is not None
+        ],
     }
 
 
@@ -179,8 +185,8 @@ def _table(result: SweepResult, title: str) -> Table:
         table.add_column(axis.label, justify="right")
     layers: list[tuple[str, str]] = []
     for r in result.points:
-        for layer in (r.result or {}).get("compute", {}).get("layers", []):
-            key = (layer["role"], layer["layer"])
+        for layer in r.result.metrics.compute.layers if r.result is not None else ():
+            key = (layer.role, layer.layer)
             if key not in layers:
                 layers.append(key)
     for col in ("intrusion km", "min sep km", "LoS", "arrived", "path km"):
@@ -196,32 +202,32 @@ def _table(result: SweepResult, title: str) -> Table:
         if doc is None:
             table.add_row(*values, *(["failed"] + [""] * (4 + 2 * len(layers) + 2)))
             continue
-        by = {(x["role"], x["layer"]): x for x in doc["compute"]["layers"]}
+        m = doc.metrics
+        by = {(x.role, x.layer): x for x in m.compute.layers}
         cells = [
-            f"{doc['max_intrusion_m'] / 1000:.3f}",
-            "—" if doc["min_separation_m"] is None else f"{doc['min_separation_m'] / 1000:.3f}",
-            str(len(doc["los_events"])),
-            f"{sum(a['arrival_time_s'] is not None for a in doc['aircraft'])}/"
-            f"{len(doc['aircraft'])}",
-            f"{sum(a['path_length_m'] for a in doc['aircraft']) / 1000:.1f}",
+            f"{m.max_intrusion_m / 1000:.3f}",
+            "—" if m.min_separation_m is None else f"{m.min_separation_m / 1000:.3f}",
+            str(len(m.los_events)),
+            f"{sum(a.arrival_time_s is not None for a in m.aircraft)}/{len(m.aircraft)}",
+            f"{sum(a.path_length_m for a in m.aircraft) / 1000:.1f}",
         ]
         for key in layers:
             x = by.get(key)
             cells += [
-                "" if x is None else str(x["horizon"]),
-                "" if x is None else f"{_ms(x['mean_s'])}/{_ms(x['max_s'])}",
+                "" if x is None else str(x.horizon),
+                "" if x is None else f"{_ms(x.mean_s)}/{_ms(x.max_s)}",
             ]
-        stopped = bool(doc.get("interrupted"))
-        cells.append(f"{doc['compute']['total_s']:.2f}" + (" (stopped)" if stopped else ""))
-        red = doc["reduction_vs_sl_ac"]
+        stopped = doc.interrupted
+        cells.append(f"{m.compute.total_s:.2f}" + (" (stopped)" if stopped else ""))
+        red = doc.reduction_vs_sl_ac
         cells.append("—" if red is None else f"{red:.1%}")
         table.add_row(*values, *cells)
     refs = [r.result for r in result.references.values() if r.result is not None]
     if refs:
         table.caption = "SL-AC: " + ", ".join(
-            f"{ref['compute']['total_s']:.2f} s total, max "
-            f"{_ms(max(x['max_s'] for x in ref['compute']['layers']))} ms"
-            + (" (stopped early)" if ref.get("interrupted") else "")
+            f"{ref.metrics.compute.total_s:.2f} s total, max "
+            f"{_ms(max(x.max_s for x in ref.metrics.compute.layers))} ms"
+            + (" (stopped early)" if ref.interrupted else "")
             for ref in refs
         )
     return table

@@ -16,7 +16,7 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from pathlib import Path
@@ -25,8 +25,8 @@ from typing import Any, cast
 
 from atcctl.check import check_source
 from atcctl.lang.compile import Override
+from atcctl.model.records import ResultDocument, reduction_against
 from atcctl.model.resolve import derive_controller
-from atcctl.sim.results import reduction, result_document
 from atcctl.sim.run import on_sigint, run
 
 REFERENCE = "sl-ac"
@@ -95,7 +95,7 @@ def grid(axes: Sequence[Axis]) -> list[Point]:
 @dataclass(frozen=True)
 class PointResult:
     point: Point
-    result: dict[str, Any] | None  # the result document, None when the point failed
+    result: ResultDocument | None  # None when the point failed
     errors: list[str] = field(default_factory=list)  # why it failed
 
 
@@ -119,7 +119,7 @@ def run_point(
             {"name": o.name, "keys": list(o.keys), "value": o.value} for o in point.overrides
         ],
     )
-    doc = result_document(outcome.metrics, spec.name, spec.derived_from, str(log) if log else None)
+    doc = ResultDocument(spec.name, spec.derived_from, str(log) if log else None, outcome.metrics)
     return PointResult(point, doc, [])
 
 
@@ -285,15 +285,14 @@ def sweep(
         for key, p in wanted.items():
             if p.index in results:
                 references[key] = results[p.index]
-    ordered = [results[p.index] for p in points if p.index in results]
-    for r in ordered:
-        ref = references.get(keys[r.point.index] or "")
+    ordered = []
+    for p in points:
+        if p.index not in results:
+            continue
+        r = results[p.index]
+        ref = references.get(keys[p.index] or "")
         if r.result is not None and ref is not None and ref.result is not None:
-            # a run stopped early (Ctrl-C) spent less than a whole run: no reduction from it
-            stopped = r.result.get("interrupted") or ref.result.get("interrupted")
-            r.result["reduction_vs_sl_ac"] = (
-                None
-                if stopped
-                else reduction(ref.result["compute"]["total_s"], r.result["compute"]["total_s"])
-            )
+            reduced = replace(r.result, reduction_vs_sl_ac=reduction_against(ref.result, r.result))
+            r = replace(r, result=reduced)
+        ordered.append(r)
     return SweepResult(list(axes), ordered, references, interrupted)

@@ -29,6 +29,7 @@ import numpy as np
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lint.common import intrusion_bound
+from atcctl.model.records import ResultDocument, add_reductions
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import BiLevel, Scenario
 from atcctl.report import plot
@@ -40,7 +41,6 @@ from atcctl.report.measures import (
     turning_deg,
     y_at_x,
 )
-from atcctl.report.summary import add_reductions, result_document
 from atcctl.report.sweep_plot import sweep_plot
 from atcctl.sim.run import run
 from atcctl.sweep import parse_axis, sweep
@@ -87,20 +87,21 @@ def run_case(name: str, controllers: Sequence[str]) -> Case:
     assert report.scenario is not None, f"{path} does not compile"
     case = Case(name, report.scenario)
     start = time.perf_counter()
-    results = []
+    results: list[ResultDocument] = []
     for c in controllers:
         spec = derive_controller(report.scenario, c)
         assert spec is not None, f"{name}: no controller {c}"
         log = OUT / f"{name}.{c}.mcap"
         outcome = run(report.scenario, spec, log)
-        doc = result_document(
-            outcome.metrics, spec.name, spec.derived_from, str(log.relative_to(ROOT))
+        results.append(
+            ResultDocument(
+                spec.name, spec.derived_from, str(log.relative_to(ROOT)), outcome.metrics
+            )
         )
-        results.append(doc)
         case.logs[c] = read_log(log)
-        print(f"  {name} {c}: {outcome.metrics['compute']['total_s']:.2f} s compute", flush=True)
-    add_reductions(results)
-    case.docs = {r["controller"]: r for r in results}
+        print(f"  {name} {c}: {outcome.metrics.compute.total_s:.2f} s compute", flush=True)
+    # the page reads the results as the --json document has them
+    case.docs = {r.controller: r.to_json() for r in add_reductions(results)}
     case.seconds = time.perf_counter() - start
     return case
 
@@ -333,12 +334,12 @@ def scenario4() -> Section:
         """The reductions of grid point k in every sweep (matched by the point's index)."""
         index = result.points[k].point.index
         return [
-            doc["reduction_vs_sl_ac"]
+            doc.reduction_vs_sl_ac
             for sw in sweeps
             for r in sw.points
             if r.point.index == index
             and (doc := r.result) is not None
-            and doc["reduction_vs_sl_ac"] is not None
+            and doc.reduction_vs_sl_ac is not None
         ]
 
     def median_reduction(k: int) -> float:
@@ -364,20 +365,20 @@ def scenario4() -> Section:
     for r in result.points:
         d = r.result
         assert d is not None, r.errors
-        by = {x["role"]: x for x in d["compute"]["layers"]}
+        by = {x.role: x for x in d.metrics.compute.layers}
         g, loc = by["global"], by["local"]
         red = medians[len(reductions)]
         reductions.append(red)
-        n_r.append(int(g["horizon"]))
-        n_d.append(int(loc["horizon"]))
+        n_r.append(g.horizon)
+        n_d.append(loc.horizon)
         rows.append(
-            f"| {r.point.settings[0][1]} s | {g['horizon']} | {loc['horizon']} | "
-            f"{d['compute']['total_s']:.2f} s | {1000 * g['mean_s']:.1f} / {1000 * g['max_s']:.1f}"
-            f" ms | {1000 * loc['mean_s']:.1f} / {1000 * loc['max_s']:.1f} ms | "
+            f"| {r.point.settings[0][1]} s | {g.horizon} | {loc.horizon} | "
+            f"{d.metrics.compute.total_s:.2f} s | {1000 * g.mean_s:.1f} / {1000 * g.max_s:.1f}"
+            f" ms | {1000 * loc.mean_s:.1f} / {1000 * loc.max_s:.1f} ms | "
             f"{100 * red:.0f} % |"
         )
     (ref,) = [r.result for r in result.references.values() if r.result is not None]
-    layers = ref["compute"]["layers"]
+    layers = ref.metrics.compute.layers
     best = int(np.nanargmax(reductions))
     # an interior best that stands out from both ends by more than the repeats' spread there
     # (and than the machine's typical noise)
@@ -388,9 +389,9 @@ def scenario4() -> Section:
     lines = [
         *rows,
         "",
-        f"SL-AC (N = 60, c = 30 s): max {1000 * max(x['max_s'] for x in layers):.1f} ms, mean "
-        f"{1000 * layers[0]['mean_s']:.1f} ms, total {ref['compute']['total_s']:.2f} s over "
-        f"{layers[0]['solves']} solves (thesis, MATLAB fmincon: max 42.4 s, mean 2.6 s, total "
+        f"SL-AC (N = 60, c = 30 s): max {1000 * ref.metrics.compute.max_s:.1f} ms, mean "
+        f"{1000 * layers[0].mean_s:.1f} ms, total {ref.metrics.compute.total_s:.2f} s over "
+        f"{layers[0].solves} solves (thesis, MATLAB fmincon: max 42.4 s, mean 2.6 s, total "
         "306.3 s; the thesis's run was about 1 h of flight, ours flies to arrival).",
         "",
         f"- Table VI's horizons (N_r 30/20/15/12/10/6, N_d 4/6/8/10/12/20) from "
@@ -415,8 +416,8 @@ def scenario4() -> Section:
             "more)."
         ),
         f"- Thesis: SL-AC needed up to 42.4 s for a 30 s period; ours needs "
-        f"{1000 * max(x['max_s'] for x in layers):.1f} ms, about "
-        f"{42.4 / max(max(x['max_s'] for x in layers), 1e-9):,.0f}× less. The sweep took "
+        f"{1000 * ref.metrics.compute.max_s:.1f} ms, about "
+        f"{42.4 / max(ref.metrics.compute.max_s, 1e-9):,.0f}× less. The sweep took "
         f"{seconds:.0f} s ({SWEEP_REPEATS} sweeps; the other columns are the last one's; the plot "
         "shows the medians, with the repeats' range).",
         "",

@@ -64,7 +64,7 @@ def _once(scenario: Scenario, spec: Controller, log: Path) -> Timing:
     start = time.perf_counter()
     run(scenario, spec, log)
     wall = time.perf_counter() - start
-    solver = sum(float(s["total_time_s"]) for s in read_log(log).solves)
+    solver = sum(float(s.total_time_s) for s in read_log(log).solves)
     return Timing(wall, solver)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -22,7 +21,7 @@ from atcctl.sweep import (
     split_values,
     sweep,
 )
-from tests.conftest import EXAMPLES
+from tests.conftest import EXAMPLES, made_up_result
 
 SCENARIO4 = (EXAMPLES / "scenario4_compute.atc").read_text()
 
@@ -92,20 +91,18 @@ def test_sweep_runs_the_grid_and_the_sl_ac_reference(tmp_path: Path) -> None:
         (("rough.period", "60"),),
         (("rough.period", "120"),),
     ]
-    horizons = [
-        {x["role"]: x["horizon"] for x in r.result["compute"]["layers"]}  # type: ignore[index]
-        for r in result.points
-    ]
+    docs = [r.result for r in result.points]
+    horizons = [{x.role: x.horizon for x in d.metrics.compute.layers} for d in docs if d]
     assert horizons == [{"global": 10, "local": 4}, {"global": 5, "local": 8}]
     # sl-ac is derived: the global layer at 30 s with the 10 min look-ahead, the same at both
     assert len(result.references) == 1
     (ref,) = result.references.values()
-    assert ref.result is not None and ref.result["controller"] == "sl-ac"
-    t_ac = ref.result["compute"]["total_s"]
+    assert ref.result is not None and ref.result.controller == "sl-ac"
+    t_ac = ref.result.metrics.compute.total_s
     for r in result.points:
         assert r.result is not None
-        expected = (t_ac - r.result["compute"]["total_s"]) / t_ac
-        assert r.result["reduction_vs_sl_ac"] == pytest.approx(expected)
+        expected = (t_ac - r.result.metrics.compute.total_s) / t_ac
+        assert r.result.reduction_vs_sl_ac == pytest.approx(expected)
     assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 3
 
 
@@ -210,19 +207,18 @@ def test_each_point_runs_in_a_fresh_process_and_a_crash_is_that_points_failure(
     ) -> PointResult:
         if point.settings == (("rough.period", "90"),) and controller == "blc":
             raise RuntimeError("solver exploded")
-        result: dict[str, Any] = {"pid": os.getpid(), "compute": {"total_s": 1.0}}
-        return PointResult(point, result)
+        return PointResult(point, made_up_result(log=str(os.getpid())))
 
     monkeypatch.setattr(sweep_module, "run_point", fake_run_point)
     result = sweep(SMALL, "small.atc", "blc", [parse_axis("rough.period=60,90,120")], 2, None)
     by_value = {r.point.settings[0][1]: r for r in result.points}
     assert by_value["90"].result is None
     assert by_value["90"].errors == ["RuntimeError: solver exploded"]
-    pids = [by_value[v].result["pid"] for v in ("60", "120")]  # type: ignore[index]
+    pids = [by_value[v].result.log for v in ("60", "120")]  # type: ignore[union-attr]
     (reference,) = result.references.values()
     assert reference.result is not None
-    pids.append(reference.result["pid"])
-    assert len(set(pids)) == 3 and os.getpid() not in pids
+    pids.append(reference.result.log)
+    assert len(set(pids)) == 3 and str(os.getpid()) not in pids
     assert not result.interrupted
 
 
@@ -238,7 +234,7 @@ def test_a_point_whose_process_is_killed_fails_alone_and_says_how(
     ) -> PointResult:
         if point.settings == (("rough.period", "90"),) and controller == "blc":
             os.kill(os.getpid(), signal.SIGKILL)
-        return PointResult(point, {"compute": {"total_s": 1.0}})
+        return PointResult(point, made_up_result())
 
     monkeypatch.setattr(sweep_module, "run_point", fake_run_point)
     result = sweep(SMALL, "small.atc", "blc", [parse_axis("rough.period=60,90,120")], 2, None)

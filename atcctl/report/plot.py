@@ -857,14 +857,14 @@ def _compute_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
     for i, r in enumerate(runs):
         prefix = f"{labels[i]} · " if several else ""
         for m, x in enumerate(r.layers):
-            layer, role, period_ms = str(x["layer"]), str(x["role"]), int(x["period_ms"])
+            layer, role, period_ms = x.layer, x.role, x.period_ms
             colour = _COLOURS[(i if several else m) % len(_COLOURS)]
             names, _ = periods.setdefault(period_ms, ([], "grey" if several else colour))
             if layer not in names:
                 names.append(layer)
-            solves = [s for s in r.solves if s["layer"] == layer and s["role"] == role]
-            t = time.of([s["t_ms"] for s in solves])
-            seconds = np.array([s.get("total_time_s", math.nan) for s in solves], dtype=float)
+            solves = [s for s in r.solves if s.key == x.key]
+            t = time.of([s.t_ms for s in solves])
+            seconds = np.array([s.total_time_s for s in solves], dtype=float)
             ax.plot(
                 t,
                 seconds,
@@ -876,7 +876,7 @@ def _compute_figure(runs: Sequence[LoggedRun], labels: Sequence[str]) -> Figure:
                 alpha=0.75,
                 label=f"{prefix}{layer} ({role}): {len(solves)} solves",
             )
-            failed = [k for k, s in enumerate(solves) if s.get("failed")]
+            failed = [k for k, s in enumerate(solves) if s.failed]
             if failed:
                 ax.plot(
                     t[failed],

@@ -1,21 +1,20 @@
-"""The summary of a run as rich tables (the data is ``atcctl.sim.results``).
+"""The summary of a run as rich tables, drawn from its :class:`ResultDocument`.
 
-``run`` and ``report`` both go through ``result_document``, so a summary rebuilt from a log is
-the same as the one printed when the run ended.
+``run`` and ``report`` both draw from that record, so a summary rebuilt from a log is the same
+as the one printed when the run ended.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
 
 from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from atcctl.sim.results import add_reductions, reduction, result_document
+from atcctl.model.records import ResultDocument
 
-__all__ = ["add_reductions", "compare_table", "reduction", "result_document", "run_summary"]
+__all__ = ["compare_table", "run_summary"]
 
 
 def _km(m: float | None) -> str:
@@ -34,35 +33,36 @@ def _time(s: float | None) -> str:
     return f"{s:.0f} s ({s / 60:.1f} min)"
 
 
-def run_summary(doc: Mapping[str, Any], title: str) -> RenderableType:
-    derived = f" (derived from {doc['derived_from']})" if doc["derived"] else ""
-    head = Text(f"{title}: controller {doc['controller']}{derived}", style="bold")
-    if doc["interrupted"]:
-        head.append(f"  — interrupted at {doc['simulated_s']:.0f} s", style="bold yellow")
+def run_summary(doc: ResultDocument, title: str) -> RenderableType:
+    m = doc.metrics
+    derived = f" (derived from {doc.derived_from})" if doc.derived else ""
+    head = Text(f"{title}: controller {doc.controller}{derived}", style="bold")
+    if doc.interrupted:
+        head.append(f"  — interrupted at {m.simulated_s:.0f} s", style="bold yellow")
     aircraft = Table(title="aircraft", title_justify="left")
     for col in ("aircraft", "path length", "final distance", "arrival", "fuel"):
         aircraft.add_column(col, justify="left" if col == "aircraft" else "right")
-    for a in doc["aircraft"]:
+    for a in m.aircraft:
         aircraft.add_row(
-            a["name"],
-            _km(a["path_length_m"]),
-            _km(a["final_distance_m"]),
-            _time(a["arrival_time_s"]),
-            f"{a['fuel_kg']:,.0f} kg",
+            a.name,
+            _km(a.path_length_m),
+            _km(a.final_distance_m),
+            _time(a.arrival_time_s),
+            f"{a.fuel_kg:,.0f} kg",
         )
     safety = Table(title="safety", title_justify="left", show_header=False)
     safety.add_column("what")
     safety.add_column("value", justify="right")
-    safety.add_row("largest intrusion into a forbidden area", _km(doc["max_intrusion_m"]))
-    safety.add_row("smallest separation", _km(doc["min_separation_m"]))
-    safety.add_row("loss-of-separation intervals", str(len(doc["los_events"])))
-    for ev in doc["los_events"][:10]:
+    safety.add_row("largest intrusion into a forbidden area", _km(m.max_intrusion_m))
+    safety.add_row("smallest separation", _km(m.min_separation_m))
+    safety.add_row("loss-of-separation intervals", str(len(m.los_events)))
+    for ev in m.los_events[:10]:
         safety.add_row(
-            f"  {ev['pair'][0]}–{ev['pair'][1]} {ev['start_s']:.0f}–{ev['end_s']:.0f} s",
-            f"min {_km(ev['min_m'])}",
+            f"  {ev.pair[0]}–{ev.pair[1]} {ev.start_s:.0f}–{ev.end_s:.0f} s",
+            f"min {_km(ev.min_m)}",
         )
-    if len(doc["los_events"]) > 10:
-        safety.add_row(f"  … {len(doc['los_events']) - 10} more (--json lists them all)", "")
+    if len(m.los_events) > 10:
+        safety.add_row(f"  … {len(m.los_events) - 10} more (--json lists them all)", "")
     compute = Table(title="compute per layer", title_justify="left")
     for col in (
         "layer",
@@ -79,52 +79,53 @@ def run_summary(doc: Mapping[str, Any], title: str) -> RenderableType:
         "failed",
     ):
         compute.add_column(col, justify="left" if col in ("layer", "role") else "right")
-    for layer in doc["compute"]["layers"]:
+    for layer in m.compute.layers:
         compute.add_row(
-            layer["layer"],
-            layer["role"],
-            f"{layer['period_s']:g} s",
-            str(layer["horizon"]),
-            str(layer["solves"]),
-            str(layer["sqp_iterations"]),
-            _s(layer["total_s"]),
-            _s(layer["mean_s"]),
-            _s(layer["max_s"]),
-            f"{layer['realtime_margin']:.2%}",
-            str(layer["elastic"]),
-            str(layer["failures"]),
+            layer.layer,
+            layer.role,
+            f"{layer.period_s:g} s",
+            str(layer.horizon),
+            str(layer.solves),
+            str(layer.sqp_iterations),
+            _s(layer.total_s),
+            _s(layer.mean_s),
+            _s(layer.max_s),
+            f"{layer.realtime_margin:.2%}",
+            str(layer.elastic),
+            str(layer.failures),
         )
     parts: list[RenderableType] = [
         head,
         aircraft,
         safety,
         compute,
-        Text(f"total compute {_s(doc['compute']['total_s'])}"),
+        Text(f"total compute {_s(m.compute.total_s)}"),
     ]
-    if doc["log"]:
-        parts.append(Text(f"log: {doc['log']}", style="dim"))
+    if doc.log:
+        parts.append(Text(f"log: {doc.log}", style="dim"))
     return Group(*parts)
 
 
-def compare_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
+def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
     table = Table(title=title, title_justify="left")
     table.add_column("")
     for r in results:
-        table.add_column(r["controller"] + (" *" if r["derived"] else ""), justify="right")
+        table.add_column(r.controller + (" *" if r.derived else ""), justify="right")
+    metrics = [r.metrics for r in results]
 
     def row(label: str, values: Sequence[str]) -> None:
         table.add_row(label, *values)
 
-    row("ran", ["interrupted" if r["interrupted"] else "to the end" for r in results])
-    row("largest intrusion", [_km(r["max_intrusion_m"]) for r in results])
-    row("smallest separation", [_km(r["min_separation_m"]) for r in results])
-    row("loss-of-separation intervals", [str(len(r["los_events"])) for r in results])
-    row("path length (sum)", [_km(sum(a["path_length_m"] for a in r["aircraft"])) for r in results])
+    row("ran", ["interrupted" if r.interrupted else "to the end" for r in results])
+    row("largest intrusion", [_km(m.max_intrusion_m) for m in metrics])
+    row("smallest separation", [_km(m.min_separation_m) for m in metrics])
+    row("loss-of-separation intervals", [str(len(m.los_events)) for m in metrics])
+    row("path length (sum)", [_km(sum(a.path_length_m for a in m.aircraft)) for m in metrics])
     row(
         "arrived",
         [
-            f"{sum(a['arrival_time_s'] is not None for a in r['aircraft'])}/{len(r['aircraft'])}"
-            for r in results
+            f"{sum(a.arrival_time_s is not None for a in m.aircraft)}/{len(m.aircraft)}"
+            for m in metrics
         ],
     )
     row(
@@ -132,35 +133,29 @@ def compare_table(results: Sequence[Mapping[str, Any]], title: str) -> Table:
         [
             _time(
                 max(
-                    (a["arrival_time_s"] for a in r["aircraft"] if a["arrival_time_s"] is not None),
+                    (a.arrival_time_s for a in m.aircraft if a.arrival_time_s is not None),
                     default=None,
                 )
             )
-            for r in results
+            for m in metrics
         ],
     )
-    row("fuel (sum)", [f"{sum(a['fuel_kg'] for a in r['aircraft']):,.0f} kg" for r in results])
-    row("solves", [str(sum(x["solves"] for x in r["compute"]["layers"])) for r in results])
-    row("total compute", [_s(r["compute"]["total_s"]) for r in results])
-    row(
-        "max solve",
-        [_s(max((x["max_s"] for x in r["compute"]["layers"]), default=0.0)) for r in results],
-    )
+    row("fuel (sum)", [f"{sum(a.fuel_kg for a in m.aircraft):,.0f} kg" for m in metrics])
+    row("solves", [str(m.compute.solves) for m in metrics])
+    row("total compute", [_s(m.compute.total_s) for m in metrics])
+    row("max solve", [_s(m.compute.max_s) for m in metrics])
     row(
         "elastic / failed",
         [
-            f"{sum(x['elastic'] for x in r['compute']['layers'])} / "
-            f"{sum(x['failures'] for x in r['compute']['layers'])}"
-            for r in results
+            f"{sum(x.elastic for x in m.compute.layers)} / "
+            f"{sum(x.failures for x in m.compute.layers)}"
+            for m in metrics
         ],
     )
     row(
         "reduction vs SL-AC (eq. 29)",
-        [
-            "—" if r["reduction_vs_sl_ac"] is None else f"{r['reduction_vs_sl_ac']:.1%}"
-            for r in results
-        ],
+        ["—" if r.reduction_vs_sl_ac is None else f"{r.reduction_vs_sl_ac:.1%}" for r in results],
     )
-    if any(r["derived"] for r in results):
-        table.caption = "* derived from the file's bi-level controller (LANGUAGE.md)"
+    if any(r.derived for r in results):
+        table.caption = "* derived from the file's bi-level controller (docs/language.md)"
     return table

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from atcctl.lang.schema import BLOCK_KINDS, setting_of
+from atcctl.model.records import ResultDocument
 from atcctl.sweep import Axis, Point, SweepResult
 from atcctl.units import SI_UNIT
 
@@ -50,10 +50,10 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
     position = {v: _number(v) or 0.0 if numeric else float(k) for k, v in enumerate(axis.values)}
     fig = Figure(figsize=(8, 6), constrained_layout=True)
     top, bottom = fig.subplots(2, 1, sharex=True)
-    groups: dict[tuple[tuple[str, str], ...], list[tuple[float, list[dict[str, Any]]]]] = {}
+    groups: dict[tuple[tuple[str, str], ...], list[tuple[float, list[ResultDocument]]]] = {}
     # the repeats' runs of each grid point, matched by its index (a sweep stopped early lists
     # only the points that ran); failed runs are left out
-    runs: dict[int, tuple[Point, list[dict[str, Any]]]] = {}
+    runs: dict[int, tuple[Point, list[ResultDocument]]] = {}
     for sw in repeats:
         for r in sw.points:
             _, docs = runs.setdefault(r.point.index, (r.point, []))
@@ -69,7 +69,7 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
         label = ", ".join(f"{k}={v}" for k, v in rest)
         # reductions of runs stopped early (or without SL-AC) are None: those are left out
         reduced = [
-            (x, [100 * v for doc in docs if isinstance(v := doc["reduction_vs_sl_ac"], float)])
+            (x, [100 * v for doc in docs if isinstance(v := doc.reduction_vs_sl_ac, float)])
             for x, docs in rows
         ]
         reduced = [(x, values) for x, values in reduced if values]
@@ -90,13 +90,13 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
                 layers = [
                     layer
                     for doc in docs
-                    for layer in doc["compute"]["layers"]
-                    if layer["role"] == role
+                    for layer in doc.metrics.compute.layers
+                    if layer.role == role
                 ]
                 if layers:
                     have.append(x)
-                    means.append(1000 * float(np.median([y["mean_s"] for y in layers])))
-                    maxes.append(1000 * max(y["max_s"] for y in layers))
+                    means.append(1000 * float(np.median([y.mean_s for y in layers])))
+                    maxes.append(1000 * max(y.max_s for y in layers))
             if have:
                 line = bottom.plot(have, means, "o-", label=f"{role} mean {label}".strip())[0]
                 bottom.plot(

@@ -8,15 +8,23 @@ computed on the continuous path, not only at the samples.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.model import dynamics
 from atcctl.model.fuel import fuel_burned_kg
+from atcctl.model.records import (
+    AircraftMetrics,
+    Compute,
+    Intrusion,
+    LayerInfo,
+    RunMetrics,
+    SeparationLoss,
+    SolveStats,
+)
 from atcctl.model.scenario import Scenario
 
 Array = NDArray[np.float64]
@@ -33,24 +41,6 @@ class PlantPath:
     @property
     def present(self) -> NDArray[np.bool_]:
         return np.asarray(~np.isnan(self.states[..., 0]))
-
-
-@dataclass(frozen=True)
-class Interval:
-    """A time interval during which a condition held (inside an area, separation lost)."""
-
-    subject: tuple[str, ...]  # (aircraft, area) or (aircraft, aircraft)
-    start_s: float
-    end_s: float
-    extreme_m: float  # deepest intrusion, or smallest distance
-
-    def to_dict(self, key: str) -> dict[str, Any]:
-        return {
-            "pair" if key == "min_m" else "subject": list(self.subject),
-            "start_s": self.start_s,
-            "end_s": self.end_s,
-            key: self.extreme_m,
-        }
 
 
 def _arcs(path: PlantPath, k: NDArray[np.int64], j: NDArray[np.int64]) -> Array:
@@ -119,12 +109,12 @@ def _all_dense(path: PlantPath) -> Dense:
     return [_dense(path, j) for j in range(len(path.names))]
 
 
-def intrusions(path: PlantPath, scenario: Scenario, dense: Dense | None = None) -> list[Interval]:
+def intrusions(path: PlantPath, scenario: Scenario, dense: Dense | None = None) -> list[Intrusion]:
     """Every interval an aircraft spends inside a forbidden area, with its deepest intrusion.
     ``dense``: the aircraft's continuous paths, if already computed (:func:`_all_dense`)."""
     if dense is None:
         dense = _all_dense(path)
-    out: list[Interval] = []
+    out: list[Intrusion] = []
     for j, name in enumerate(path.names):
         times, pts = dense[j]
         if times.size == 0:
@@ -132,13 +122,13 @@ def intrusions(path: PlantPath, scenario: Scenario, dense: Dense | None = None) 
         for area in scenario.forbidden:
             depth = area.radius_m - np.hypot(pts[:, 0] - area.center.x, pts[:, 1] - area.center.y)
             for start, end, a, b in _runs(times, depth, 0.0, below=False):
-                out.append(Interval((name, area.name), start, end, float(depth[a : b + 1].max())))
+                out.append(Intrusion((name, area.name), start, end, float(depth[a : b + 1].max())))
     return sorted(out, key=lambda i: (i.start_s, i.subject))
 
 
 def separation_losses(
     path: PlantPath, minimum_m: float, dense: Dense | None = None
-) -> tuple[float | None, list[Interval]]:
+) -> tuple[float | None, list[SeparationLoss]]:
     """The smallest distance over every pair on the continuous paths (None for one aircraft) and
     every interval in which a pair is closer than the minimum. ``dense`` as for intrusions."""
     n = len(path.names)
@@ -147,7 +137,7 @@ def separation_losses(
     if dense is None:
         dense = _all_dense(path)
     smallest = np.inf
-    losses: list[Interval] = []
+    losses: list[SeparationLoss] = []
     for i in range(n):
         for j in range(i + 1, n):
             ti, pi = dense[i]
@@ -160,7 +150,9 @@ def separation_losses(
             smallest = min(smallest, float(d.min()))
             for start, end, a, b in _runs(common, d, minimum_m, below=True):
                 losses.append(
-                    Interval((path.names[i], path.names[j]), start, end, float(d[a : b + 1].min()))
+                    SeparationLoss(
+                        (path.names[i], path.names[j]), start, end, float(d[a : b + 1].min())
+                    )
                 )
     return (float(smallest) if np.isfinite(smallest) else None), sorted(
         losses, key=lambda x: (x.start_s, x.subject)
@@ -169,7 +161,7 @@ def separation_losses(
 
 def aircraft_metrics(
     path: PlantPath, scenario: Scenario, arrival_ms: Sequence[int | None]
-) -> list[dict[str, Any]]:
+) -> list[AircraftMetrics]:
     out = []
     for j, a in enumerate(scenario.aircraft):
         k = _steps(path, j)
@@ -187,67 +179,32 @@ def aircraft_metrics(
             fuel = float(fuel_burned_kg(times, path.states[present, j, 2], accel))
         arrived = arrival_ms[j]
         out.append(
-            {
-                "name": a.name,
-                "path_length_m": length,
-                "final_distance_m": final,
-                "arrival_time_s": None if arrived is None else arrived / 1000.0,
-                "fuel_kg": fuel,
-            }
+            AircraftMetrics(
+                a.name, length, final, None if arrived is None else arrived / 1000.0, fuel
+            )
         )
     return out
-
-
-def compute_metrics(
-    solves: Sequence[Mapping[str, Any]],
-    layers: Sequence[Mapping[str, Any]],
-) -> dict[str, Any]:
-    """Compute per layer (solves, SQP iterations, total/mean/max wall time, elastic and failure
-    counts, the real-time margin max/period) and the controller's total."""
-    out = []
-    total = 0.0
-    for layer in layers:
-        mine = [s for s in solves if s["layer"] == layer["layer"] and s["role"] == layer["role"]]
-        times = np.array([float(s["total_time_s"]) for s in mine])
-        t_sum = float(times.sum()) if times.size else 0.0
-        total += t_sum
-        t_max = float(times.max()) if times.size else 0.0
-        out.append(
-            {
-                "layer": layer["layer"],
-                "role": layer["role"],
-                "period_s": layer["period_ms"] / 1000.0,
-                "horizon": layer["horizon"],
-                "solves": len(mine),
-                "sqp_iterations": int(sum(int(s["iterations"]) for s in mine)),
-                "total_s": t_sum,
-                "mean_s": t_sum / len(mine) if mine else 0.0,
-                "max_s": t_max,
-                "elastic": sum(bool(s["elastic"]) for s in mine),
-                "failures": sum(bool(s["failed"]) for s in mine),
-                "realtime_margin": t_max / (layer["period_ms"] / 1000.0),
-            }
-        )
-    return {"total_s": total, "layers": out}
 
 
 def run_metrics(
     path: PlantPath,
     scenario: Scenario,
     arrival_ms: Sequence[int | None],
-    solves: Sequence[Mapping[str, Any]],
-    layers: Sequence[Mapping[str, Any]],
-) -> dict[str, Any]:
-    """Everything `run` reports, as one JSON-able document."""
+    solves: Sequence[SolveStats],
+    layers: Sequence[LayerInfo],
+    interrupted: bool,
+) -> RunMetrics:
+    """Everything `run` reports."""
     dense = _all_dense(path)  # the expensive part, shared
     inside = intrusions(path, scenario, dense)
     smallest, losses = separation_losses(path, scenario.settings.separation_m, dense)
-    return {
-        "simulated_s": float(path.times_ms[-1] / 1000.0) if path.times_ms.size else 0.0,
-        "max_intrusion_m": max((i.extreme_m for i in inside), default=0.0),
-        "intrusions": [i.to_dict("max_m") for i in inside],
-        "min_separation_m": smallest,
-        "los_events": [i.to_dict("min_m") for i in losses],
-        "aircraft": aircraft_metrics(path, scenario, arrival_ms),
-        "compute": compute_metrics(solves, layers),
-    }
+    return RunMetrics(
+        simulated_s=float(path.times_ms[-1] / 1000.0) if path.times_ms.size else 0.0,
+        max_intrusion_m=max((i.extreme_m for i in inside), default=0.0),
+        intrusions=tuple(inside),
+        min_separation_m=smallest,
+        los_events=tuple(losses),
+        aircraft=tuple(aircraft_metrics(path, scenario, arrival_ms)),
+        compute=Compute.of(layers, solves),
+        interrupted=interrupted,
+    )

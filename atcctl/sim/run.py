@@ -30,6 +30,7 @@ from atcctl.control.controllers import (
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
+from atcctl.model.records import EventKind, LayerInfo, RunMetrics, SolveStats
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.metrics import PlantPath, run_metrics
 from atcctl.sim.plant import Plant
@@ -55,9 +56,9 @@ class RunResult:
     controller: Controller
     path: PlantPath
     arrival_ms: list[int | None]
-    solves: list[dict[str, Any]]
-    layers: list[dict[str, Any]]
-    metrics: dict[str, Any]
+    solves: list[SolveStats]
+    layers: tuple[LayerInfo, ...]
+    metrics: RunMetrics
     interrupted: bool
     log: Path | None
 
@@ -106,16 +107,11 @@ def _sigint_stops() -> Iterator[_Stop]:
         yield stop
 
 
-def layer_table(spec: Controller) -> list[dict[str, Any]]:
-    return [
-        {
-            "layer": layer.name,
-            "role": str(layer.role),
-            "period_ms": layer.period_ms,
-            "horizon": layer.horizon,
-        }
+def layer_infos(spec: Controller) -> tuple[LayerInfo, ...]:
+    return tuple(
+        LayerInfo(layer.name, str(layer.role), layer.period_ms, layer.horizon)
         for layer in spec.layers
-    ]
+    )
 
 
 @dataclass
@@ -127,7 +123,7 @@ class _Recorder:
     times: list[int] = field(default_factory=list)
     states: list[Array] = field(default_factory=list)
     inputs: list[Array] = field(default_factory=list)
-    solves: list[dict[str, Any]] = field(default_factory=list)
+    solves: list[SolveStats] = field(default_factory=list)
     worst_margin: float = 0.0
 
     def sample(self, t_ms: int, plant: Plant) -> None:
@@ -147,34 +143,30 @@ class _Recorder:
         names = [self.names[i] for i in rec.aircraft]
         if isinstance(rec, SolveRecord):
             r = rec.result
-            stats = {
-                "status": str(r.status),
-                "iterations": r.iterations,
-                "objective": r.objective,
-                "violation": r.violation,
-                "kkt": r.kkt,
-                "build_time_s": r.build_time,
-                "solve_time_s": r.solve_time,
-                "total_time_s": r.total_time,
-                "elastic": r.elastic,
-                "backend": r.backend,
-                "failed": rec.failed,
-            }
-            self.solves.append(
-                {
-                    "t_ms": rec.t_ms,
-                    "layer": rec.layer,
-                    "role": str(rec.role),
-                    "aircraft": names,
-                    **stats,
-                }
+            stats = SolveStats(
+                t_ms=rec.t_ms,
+                layer=rec.layer,
+                role=str(rec.role),
+                aircraft=tuple(names),
+                status=str(r.status),
+                iterations=r.iterations,
+                objective=r.objective,
+                violation=r.violation,
+                kkt=r.kkt,
+                build_time_s=r.build_time,
+                solve_time_s=r.solve_time,
+                total_time_s=r.total_time,
+                elastic=r.elastic,
+                backend=r.backend,
+                failed=rec.failed,
             )
+            self.solves.append(stats)
             if self.log is not None:
-                self.log.solve(rec.t_ms, rec.layer, str(rec.role), names, stats)
+                self.log.solve(stats)
                 if rec.failed:
                     self.log.event(
                         rec.t_ms,
-                        "solver_failure",
+                        EventKind.SOLVER_FAILURE,
                         {"layer": rec.layer, "aircraft": names, "status": str(r.status)},
                     )
         elif isinstance(rec, PlanRecord):
@@ -206,7 +198,7 @@ def run(
     are recorded in the log so that `report` rebuilds the same scenario."""
     plant = Plant(scenario)
     controller: SingleLevelController | BiLevelController = build_controller(spec, scenario)
-    layers = layer_table(spec)
+    layers = layer_infos(spec)
     derived = spec.derived_from
     log = None
     if log_path:
@@ -217,7 +209,7 @@ def run(
     scheduler = Scheduler()
     end_ms = scenario.settings.duration_cap_ms
     step_ms = scenario.settings.step_ms
-    periods = {layer["layer"] + layer["role"]: layer["period_ms"] for layer in layers}
+    periods = {layer.key: layer.period_s for layer in layers}
 
     def controller_event(callback: Callable[[int, Plant], list[Record]]) -> Callable[[int], None]:
         def fire(t_ms: int) -> None:
@@ -226,7 +218,7 @@ def run(
             for r in callback(t_ms, plant):
                 rec.record(r)
                 if isinstance(r, SolveRecord):
-                    period = periods[r.layer + str(r.role)] / 1000.0
+                    period = periods[(r.layer, str(r.role))]
                     rec.worst_margin = max(rec.worst_margin, r.result.total_time / period)
 
         return fire
@@ -243,7 +235,7 @@ def run(
         rec.sample(t_ms, plant)
         for i in plant.check_arrivals(t_ms):
             if log is not None:
-                log.event(t_ms, "arrival", {"aircraft": plant.names[i]})
+                log.event(t_ms, EventKind.ARRIVAL, {"aircraft": plant.names[i]})
         if t_ms < end_ms:
             plant.step(step_ms / 1000.0)
         if progress is not None:
@@ -264,18 +256,19 @@ def run(
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
             if interrupted and log is not None:
-                log.event(scheduler.now_ms, "interrupted", {"reason": "SIGINT"})
+                log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": "SIGINT"})
         finally:
             stop.closing = True  # from here a Ctrl-C waits for the log to be closed
             path = rec.path()
-            metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers)
-            metrics["interrupted"] = interrupted
+            metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers, interrupted)
             if log is not None:
                 try:
-                    for ev in metrics["intrusions"]:
-                        log.event(int(ev["start_s"] * 1000), "intrusion", ev)
-                    for ev in metrics["los_events"]:
-                        log.event(int(ev["start_s"] * 1000), "loss_of_separation", ev)
+                    for inside in metrics.intrusions:
+                        log.event(int(inside.start_s * 1000), EventKind.INTRUSION, inside.to_json())
+                    for loss in metrics.los_events:
+                        log.event(
+                            int(loss.start_s * 1000), EventKind.LOSS_OF_SEPARATION, loss.to_json()
+                        )
                     log.metrics(metrics)
                 finally:
                     log.close()

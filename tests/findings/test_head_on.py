@@ -18,7 +18,7 @@ import pytest
 
 from atcctl.model.scenario import Scenario
 from atcctl.sim.run import RunResult
-from tests.findings.variants import fly, variant
+from tests.findings.variants import fly, min_separation, variant
 
 EXAMPLE = "head_on.atc"
 NAMES = ("blc", "blc-sep", "blc-sep-cpa", "blc-sep-margin", "blc-margin")
@@ -38,8 +38,8 @@ def test_scenario7_blc_without_local_separation_loses_it(
     scenario: Scenario, runs: dict[str, RunResult]
 ) -> None:
     metrics = runs["blc"].metrics
-    assert metrics["los_events"]
-    assert metrics["min_separation_m"] < scenario.settings.separation_m  # 9.26 km
+    assert metrics.los_events
+    assert min_separation(metrics) < scenario.settings.separation_m  # 9.26 km
 
 
 @pytest.mark.xfail(
@@ -53,8 +53,8 @@ def test_scenario8_blc_with_local_separation_keeps_it(
     scenario: Scenario, runs: dict[str, RunResult]
 ) -> None:
     metrics = runs["blc-sep"].metrics
-    assert metrics["los_events"] == []
-    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+    assert metrics.los_events == ()
+    assert min_separation(metrics) >= scenario.settings.separation_m
 
 
 @pytest.mark.parametrize("name", ["blc-sep-margin", "blc-sep-cpa", "blc-margin"])
@@ -62,8 +62,8 @@ def test_separation_kept_between_samples(
     scenario: Scenario, runs: dict[str, RunResult], name: str
 ) -> None:
     metrics = runs[name].metrics
-    assert metrics["los_events"] == []
-    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+    assert metrics.los_events == ()
+    assert min_separation(metrics) >= scenario.settings.separation_m
 
 
 def test_eq34s_margin_costs_no_more_airspace_than_it_asks(
@@ -71,7 +71,7 @@ def test_eq34s_margin_costs_no_more_airspace_than_it_asks(
 ) -> None:
     """The local plans keep 9.48 km at their samples: the plant's minimum lies between 5 nm and
     that margin (the aircraft do not pass further apart than the margin asks)."""
-    smallest = runs["blc-sep-margin"].metrics["min_separation_m"]
+    smallest = min_separation(runs["blc-sep-margin"].metrics)
     assert scenario.settings.separation_m <= smallest <= 9480.0 + 50.0
 
 
@@ -81,11 +81,11 @@ def test_scenario8_local_separation_restores_separation_but_for_a_metre_or_two(
     """What does hold: local separation lifts the minimum from under half of 5 nm to within 0.1 %
     of it, and any shortfall lasts no longer than a plant step."""
     separation = scenario.settings.separation_m
-    assert runs["blc"].metrics["min_separation_m"] < 0.5 * separation
+    assert min_separation(runs["blc"].metrics) < 0.5 * separation
     metrics = runs["blc-sep"].metrics
-    assert metrics["min_separation_m"] >= 0.999 * separation
-    for event in metrics["los_events"]:
-        assert event["end_s"] - event["start_s"] <= scenario.settings.step_s
+    assert min_separation(metrics) >= 0.999 * separation
+    for event in metrics.los_events:
+        assert event.end_s - event.start_s <= scenario.settings.step_s
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -42,7 +42,7 @@ def test_eq28_gives_the_thesis_s_figures() -> None:
 
 def test_every_controller_arrives(runs: dict[str, RunResult]) -> None:
     for name, result in runs.items():
-        assert result.metrics["aircraft"][0]["arrival_time_s"] is not None, name
+        assert result.metrics.aircraft[0].arrival_time_s is not None, name
 
 
 def test_sl_rc_cuts_into_the_areas_between_its_samples(
@@ -52,7 +52,7 @@ def test_sl_rc_cuts_into_the_areas_between_its_samples(
     layer = plant_layer(result.controller)
     bound = eq28_bound(scenario, layer)
     assert bound == pytest.approx(10.0e3, abs=50.0)
-    assert 500.0 < result.metrics["max_intrusion_m"] <= bound
+    assert 500.0 < result.metrics.max_intrusion_m <= bound
     # ... between its samples: at every 240 s sample the plant is outside every area
     index = sample_index(result)
     samples = [index[t] for t in range(0, int(result.path.times_ms[-1]) + 1, layer.period_ms)]
@@ -71,12 +71,12 @@ def test_blc_and_sl_ac_stay_within_eq28_for_60_s(
     assert layer.period_s == 60.0
     bound = eq28_bound(scenario, layer)
     assert bound == pytest.approx(0.566e3, abs=1.0)
-    assert result.metrics["max_intrusion_m"] <= bound
+    assert result.metrics.max_intrusion_m <= bound
 
 
 def test_blc_s_path_is_shorter_than_sl_dc_s_and_close_to_sl_ac_s(
     runs: dict[str, RunResult],
 ) -> None:
-    length = {name: r.metrics["aircraft"][0]["path_length_m"] for name, r in runs.items()}
+    length = {name: r.metrics.aircraft[0].path_length_m for name, r in runs.items()}
     assert length["blc"] < length["sl-dc"]
     assert length["blc"] == pytest.approx(length["sl-ac"], rel=0.02)  # SCENARIOS.md

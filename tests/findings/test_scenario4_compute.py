@@ -52,12 +52,10 @@ def test_every_blc_stays_within_eq28_for_the_local_period(runs: dict[str, RunRes
         assert isinstance(spec, BiLevel)
         bound = eq28_bound(result.scenario, spec.local_layer)
         assert bound == pytest.approx(eq28(75e3, 200.0, 30.0))  # 60 m
-        assert result.metrics["intrusions"], name  # the areas are met: the bound is at stake
-        assert result.metrics["max_intrusion_m"] <= bound, name
+        assert result.metrics.intrusions, name  # the areas are met: the bound is at stake
+        assert result.metrics.max_intrusion_m <= bound, name
 
 
 def test_every_blc_reaches_its_destination(runs: dict[str, RunResult]) -> None:
-    missed = [
-        name for name, r in runs.items() if r.metrics["aircraft"][0]["arrival_time_s"] is None
-    ]
+    missed = [name for name, r in runs.items() if r.metrics.aircraft[0].arrival_time_s is None]
     assert missed == []

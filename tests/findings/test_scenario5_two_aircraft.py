@@ -16,7 +16,7 @@ import pytest
 
 from atcctl.model.scenario import Scenario
 from atcctl.sim.run import RunResult
-from tests.findings.variants import fly, variant, y_extent_m
+from tests.findings.variants import fly, min_separation, variant, y_extent_m
 
 EXAMPLE = "scenario5_two_aircraft.atc"
 NAMES = ("blc", "sl-ac", "sl-dc")
@@ -42,8 +42,8 @@ def test_the_gap_is_too_narrow_for_two(scenario: Scenario) -> None:
 
 def test_sl_dc_loses_separation(scenario: Scenario, runs: dict[str, RunResult]) -> None:
     metrics = runs["sl-dc"].metrics
-    assert metrics["los_events"]
-    assert metrics["min_separation_m"] < scenario.settings.separation_m
+    assert metrics.los_events
+    assert min_separation(metrics) < scenario.settings.separation_m
 
 
 @pytest.mark.parametrize("name", ["blc", "sl-ac"])
@@ -51,8 +51,8 @@ def test_blc_and_sl_ac_keep_separation(
     scenario: Scenario, runs: dict[str, RunResult], name: str
 ) -> None:
     metrics = runs[name].metrics
-    assert metrics["los_events"] == []
-    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+    assert metrics.los_events == ()
+    assert min_separation(metrics) >= scenario.settings.separation_m
 
 
 @pytest.mark.parametrize("name", ["blc", "sl-ac"])

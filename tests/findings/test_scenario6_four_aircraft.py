@@ -17,7 +17,7 @@ import pytest
 
 from atcctl.model.scenario import Scenario
 from atcctl.sim.run import RunResult
-from tests.findings.variants import eq28, eq28_bound, fly, plant_layer, variant
+from tests.findings.variants import eq28, eq28_bound, fly, min_separation, plant_layer, variant
 
 EXAMPLE = "scenario6_four_aircraft.atc"
 NAMES = ("blc", "sl-ac", "blc-margin", "sl-ac-margin", "blc-cpa", "sl-ac-cpa")
@@ -54,7 +54,7 @@ def test_no_intrusion_beyond_eq28(
     layer = plant_layer(result.controller)
     bound = eq28_bound(scenario, layer)
     assert bound == pytest.approx(eq28(25e3, 200.0, 30.0))  # 0.18 km
-    assert result.metrics["max_intrusion_m"] <= bound
+    assert result.metrics.max_intrusion_m <= bound
 
 
 @pytest.mark.parametrize(
@@ -64,5 +64,5 @@ def test_no_intrusion_beyond_eq28(
 )
 def test_no_loss_of_separation(scenario: Scenario, runs: dict[str, RunResult], name: str) -> None:
     metrics = runs[name].metrics
-    assert metrics["los_events"] == []
-    assert metrics["min_separation_m"] >= scenario.settings.separation_m
+    assert metrics.los_events == ()
+    assert min_separation(metrics) >= scenario.settings.separation_m

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.lang.compile import compile_source
+from atcctl.model.records import RunMetrics
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
 from atcctl.sim.run import RunResult, run
@@ -82,3 +83,9 @@ def sample_index(result: RunResult) -> dict[int, int]:
 def y_extent_m(scenario: Scenario) -> float:
     """How far from y = 0 the forbidden areas reach."""
     return max(abs(area.center.y) + area.radius_m for area in scenario.forbidden)
+
+
+def min_separation(metrics: RunMetrics) -> float:
+    """The smallest separation of a run of two or more aircraft."""
+    assert metrics.min_separation_m is not None
+    return metrics.min_separation_m

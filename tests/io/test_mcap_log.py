@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 import math
@@ -27,6 +28,17 @@ from atcctl.io.mcap_log import (
     topic_schema,
 )
 from atcctl.lang.compile import compile_source
+from atcctl.model.records import (
+    AircraftMetrics,
+    Compute,
+    Event,
+    EventKind,
+    LayerCompute,
+    LayerInfo,
+    RunMetrics,
+    SeparationLoss,
+    SolveStats,
+)
 from atcctl.model.scenario import Scenario
 
 SOURCE = """
@@ -45,10 +57,10 @@ controller blc   { global rough  local detailed  setpoints { count 2  radius 2 k
 controller sl-rc { layer rough }
 """
 
-LAYERS: list[dict[str, Any]] = [
-    {"layer": "rough", "role": "global", "period_ms": 30_000, "horizon": 4},
-    {"layer": "detailed", "role": "local", "period_ms": 10_000, "horizon": 6},
-]
+LAYERS = (
+    LayerInfo("rough", "global", 30_000, 4),
+    LayerInfo("detailed", "local", 10_000, 6),
+)
 NAMES = ["AC1", "AC2"]
 STEP_MS = 5_000
 
@@ -74,6 +86,26 @@ def stats(k: int) -> dict[str, Any]:
         "backend": "piqp",
         "failed": False,
     }
+
+
+def solve_stats(
+    t_ms: int, layer: str, role: str, names: list[str], statistics: dict[str, Any]
+) -> SolveStats:
+    return SolveStats(t_ms=t_ms, layer=layer, role=role, aircraft=tuple(names), **statistics)
+
+
+METRICS = RunMetrics(
+    simulated_s=120.0,
+    max_intrusion_m=0.0,
+    intrusions=(),
+    min_separation_m=10234.5,
+    los_events=(SeparationLoss(("AC1", "AC2"), 60.0, 65.5, 9000.25),),
+    aircraft=(AircraftMetrics("AC1", 4e4, 12.5, None, 812.5),),
+    compute=Compute(
+        0.5, (LayerCompute("rough", "global", 30.0, 4, 4, 12, 0.5, 0.125, 0.25, 1, 0, 0.008),)
+    ),
+    interrupted=False,
+)
 
 
 def write_run(
@@ -103,19 +135,19 @@ def write_run(
                 rng.normal(size=(n, 4, 2)),
                 30_000,
             )
-            log.solve(t, "rough", "global", names, stats(k))
+            log.solve(solve_stats(t, "rough", "global", names, stats(k)))
             times = np.array([t + 30_000, t + 60_000], dtype=np.int64)
             log.setpoints(t, names, times, rng.normal(size=(n, 2, 2)) * 1e4, 2000.0)
         if t % 10_000 == 0:
             for name in names:
                 states = rng.normal(size=(1, 7, 4))
                 log.plan(t, "detailed", "local", [name], states, rng.normal(size=(1, 6, 2)), 10_000)
-                log.solve(t, "detailed", "local", [name], stats(k))
+                log.solve(solve_stats(t, "detailed", "local", [name], stats(k)))
         if arrive_at is not None and k == arrive_at:
-            log.event(t, "arrival", {"aircraft": "AC1", "distance_m": 4999.5})
+            log.event(t, EventKind.ARRIVAL, {"aircraft": "AC1", "distance_m": 4999.5})
         log.plant(t, names, rng.normal(size=(n, 4)) * 1e4, rng.normal(size=(n, 2)))
     if metrics:
-        log.metrics({"max_intrusion_m": 0.0, "min_separation_m": 10234.5, "arrival_time_s": None})
+        log.metrics(METRICS)
     if close:
         log.close()
     return log
@@ -150,11 +182,11 @@ def test_round_trip_of_every_topic(tmp_path: Path, scenario: Scenario) -> None:
     with LogWriter(path, scenario, "blc", None, LAYERS) as log:
         log.plan(0, "rough", "global", NAMES, plan_x, plan_u, 30_000)
         log.setpoints(0, NAMES, sp_times, sp_pos, 2000.0)
-        log.solve(0, "rough", "global", NAMES, failed)
-        log.event(0, "solver_failure", {"layer": "rough", "status": "max_iterations"})
+        log.solve(solve_stats(0, "rough", "global", NAMES, failed))
+        log.event(0, EventKind.SOLVER_FAILURE, {"layer": "rough", "status": "max_iterations"})
         log.plant(0, NAMES, plant_x, plant_u)
         log.plant(5_000, NAMES, plant_x + 1, plant_u * 2)
-        log.metrics({"aircraft": [{"name": "AC1", "fuel_kg": 12.5}], "reduction": None})
+        log.metrics(METRICS)
     run = read_log(path)
 
     assert isinstance(run, LoggedRun) and run.complete
@@ -194,35 +226,36 @@ def test_round_trip_of_every_topic(tmp_path: Path, scenario: Scenario) -> None:
     np.testing.assert_array_equal(np.array(sp["positions"]), sp_pos)
 
     (solve,) = run.solves
-    assert math.isnan(solve.pop("objective"))  # inf was written as null
-    assert solve == {
-        "t_ms": 0,
-        "layer": "rough",
-        "role": "global",
-        "aircraft": NAMES,
-        **{k: v for k, v in failed.items() if k != "objective"},
-    }
+    assert math.isnan(solve.objective)  # inf was written as null
+    assert solve == dataclasses.replace(
+        solve_stats(0, "rough", "global", NAMES, failed), objective=solve.objective
+    )
     assert run.events == [
-        {
-            "t_ms": 0,
-            "kind": "solver_failure",
-            "data": {"layer": "rough", "status": "max_iterations"},
-        }
+        Event(0, "solver_failure", {"layer": "rough", "status": "max_iterations"})
     ]
-    assert run.metrics == {"aircraft": [{"name": "AC1", "fuel_kg": 12.5}], "reduction": None}
+    assert run.metrics == METRICS
 
 
 def test_numpy_values_in_documents_are_plain_json(tmp_path: Path, scenario: Scenario) -> None:
     path = tmp_path / "run.mcap"
     with LogWriter(path, scenario, "sl-rc", "blc", LAYERS[:1]) as log:
-        log.solve(0, "rough", "single", ["AC1"], {**stats(1), "iterations": np.int64(4)})
-        log.event(0, "intrusion", {"depth_m": np.float64(12.5), "where": np.array([1.0, np.nan])})
-        log.metrics({"min_separation_m": np.float64(np.nan), "counts": np.array([1, 2])})
+        log.solve(
+            solve_stats(0, "rough", "single", ["AC1"], {**stats(1), "iterations": np.int64(4)})
+        )
+        log.event(
+            0, EventKind.INTRUSION, {"depth_m": np.float64(12.5), "where": np.array([1.0, np.nan])}
+        )
+        log.metrics(
+            dataclasses.replace(
+                METRICS, min_separation_m=np.float64(np.nan), simulated_s=np.float64(85.0)
+            )
+        )
     run = read_log(path)
     assert run.derived_from == "blc"
-    assert run.solves[0]["iterations"] == 4
-    assert run.events[0]["data"] == {"depth_m": 12.5, "where": [1.0, None]}
-    assert run.metrics == {"min_separation_m": None, "counts": [1, 2]}
+    assert run.solves[0].iterations == 4
+    assert run.events[0].data == {"depth_m": 12.5, "where": [1.0, None]}
+    assert run.metrics == dataclasses.replace(METRICS, min_separation_m=None, simulated_s=85.0)
+    assert type(run.metrics.simulated_s) is float
 
 
 def test_non_finite_numbers_are_written_as_null(tmp_path: Path, scenario: Scenario) -> None:
@@ -246,7 +279,7 @@ def test_aircraft_that_leave_have_nan_rows_after(tmp_path: Path, scenario: Scena
     assert np.isfinite(run.states[:6]).all() and np.isfinite(run.inputs[:6]).all()
     assert np.isnan(run.states[6:, 0]).all() and np.isnan(run.inputs[6:, 0]).all()
     assert np.isfinite(run.states[6:, 1]).all()
-    assert [e["kind"] for e in run.events] == ["arrival"]
+    assert [e.kind for e in run.events] == ["arrival"]
 
 
 def test_a_step_with_no_aircraft_left(tmp_path: Path, scenario: Scenario) -> None:
@@ -512,7 +545,7 @@ def test_close_is_idempotent_and_writing_after_it_fails(tmp_path: Path, scenario
     log.close()
     assert read_log(path).complete
     with pytest.raises(ValueError, match="closed"):
-        log.event(5_000, "interrupted", {})
+        log.event(5_000, EventKind.INTERRUPTED, {})
 
 
 def test_a_context_manager_closes_on_error(tmp_path: Path, scenario: Scenario) -> None:
@@ -540,7 +573,7 @@ def test_a_context_manager_closes_on_error(tmp_path: Path, scenario: Scenario) -
             lambda log: log.setpoints(0, NAMES, np.array([1.5]), np.zeros((2, 1, 2)), 1.0),
             "integer ms",
         ),
-        (lambda log: log.solve(0, "rough", "global", NAMES, {"t_ms": 1}), "reserved"),
+        (lambda log: log.solve(solve_stats(-1, "rough", "global", NAMES, stats(0))), "ms ≥ 0"),
     ],
 )
 def test_bad_arguments_say_what_was_expected(
@@ -558,7 +591,7 @@ def test_unloggable_values_are_refused(tmp_path: Path, scenario: Scenario) -> No
         LogWriter(tmp_path / "run.mcap", scenario, "blc", None, LAYERS) as log,
         pytest.raises(TypeError, match="cannot log a set"),
     ):
-        log.event(0, "arrival", {"aircraft": {"AC1"}})
+        log.event(0, EventKind.ARRIVAL, {"aircraft": {"AC1"}})
 
 
 def test_an_mcap_file_that_is_not_a_run_log(tmp_path: Path) -> None:

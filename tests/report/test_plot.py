@@ -264,7 +264,7 @@ def test_compute_has_a_period_line_per_layer(runs: dict[str, LoggedRun], tmp_pat
     notes = sorted(t.get_text() for t in ax.texts)
     assert notes == ["period 10 s: detailed", "period 30 s: rough"]
     solves = runs["head_on.blc"].solves
-    n_rough = sum(s["layer"] == "rough" for s in solves)
+    n_rough = sum(s.layer == "rough" for s in solves)
     assert f"rough (global): {n_rough} solves" in legend(fig)
     assert f"detailed (local): {len(solves) - n_rough} solves" in legend(fig)
 

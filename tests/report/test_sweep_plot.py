@@ -9,8 +9,10 @@ import pytest
 from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
+from atcctl.model.records import LayerCompute
 from atcctl.report.sweep_plot import si_unit, sweep_plot
 from atcctl.sweep import PointResult, SweepResult, grid, parse_axis, sweep
+from tests.conftest import made_up_result
 from tests.test_sweep import SMALL
 
 
@@ -29,7 +31,8 @@ def reductions_of(result: SweepResult) -> list[float]:
     values = []
     for r in result.points:
         assert r.result is not None
-        values.append(100 * r.result["reduction_vs_sl_ac"])
+        assert r.result.reduction_vs_sl_ac is not None
+        values.append(100 * r.result.reduction_vs_sl_ac)
     return values
 
 
@@ -80,11 +83,11 @@ def made_up(reductions: dict[int, float | None]) -> SweepResult:
     """A sweep of rough.period=60,90,120 whose points (by index) have these reductions."""
     axis = parse_axis("rough.period=60,90,120")
     points = {p.index: p for p in grid([axis])}
-    layer = {"role": "global", "layer": "rough", "horizon": 4, "mean_s": 0.01, "max_s": 0.02}
+    layer = LayerCompute("rough", "global", 60.0, 4, 1, 1, 0.01, 0.01, 0.02, 0, 0, 0.02 / 60)
     return SweepResult(
         [axis],
         [
-            PointResult(points[k], {"reduction_vs_sl_ac": r, "compute": {"layers": [layer]}})
+            PointResult(points[k], made_up_result(reduction=r, layers=(layer,)))
             for k, r in reductions.items()
         ],
         {},

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
@@ -16,7 +15,6 @@ from atcctl.sim.metrics import (
     SUBSAMPLES,
     PlantPath,
     aircraft_metrics,
-    compute_metrics,
     intrusions,
     run_metrics,
     separation_losses,
@@ -106,9 +104,9 @@ def test_a_chord_between_two_outside_samples_intrudes_by_the_known_depth() -> No
     assert interval.end_s == pytest.approx((CX + half + 1500.0) / 200.0, abs=subsample_s)
     assert 5.0 < interval.start_s < interval.end_s < 10.0
 
-    metrics = run_metrics(path, scenario, [None], [], [])
-    assert metrics["max_intrusion_m"] == interval.extreme_m
-    assert metrics["intrusions"] == [
+    metrics = run_metrics(path, scenario, [None], [], [], False)
+    assert metrics.max_intrusion_m == interval.extreme_m
+    assert [i.to_json() for i in metrics.intrusions] == [
         {
             "subject": ["AC1", "graze"],
             "start_s": interval.start_s,
@@ -153,7 +151,7 @@ def test_a_path_outside_every_area_has_no_intrusion() -> None:
     times_ms = np.arange(0, 20_001, 5000, dtype=np.int64)
     path = path_of(times_ms, ["AC1"], straight(-1500.0, 0.0, EAST, 200.0, times_ms / 1000.0))
     assert intrusions(path, scenario) == []
-    assert run_metrics(path, scenario, [None], [], [])["max_intrusion_m"] == 0.0
+    assert run_metrics(path, scenario, [None], [], [], False).max_intrusion_m == 0.0
 
 
 # --- separation: closest approach between samples, loss-of-separation intervals ------------
@@ -218,7 +216,7 @@ def test_a_loss_of_separation_that_no_sample_sees() -> None:
     subsample_s = 60.0 / SUBSAMPLES
     assert loss.start_s == pytest.approx(630.0 - half, abs=subsample_s)
     assert loss.end_s == pytest.approx(630.0 + half, abs=subsample_s)
-    assert loss.to_dict("min_m") == {
+    assert loss.to_json() == {
         "pair": ["A", "B"],
         "start_s": loss.start_s,
         "end_s": loss.end_s,
@@ -240,8 +238,8 @@ def test_separation_counts_only_while_both_are_present() -> None:
 def test_min_separation_is_none_for_one_aircraft() -> None:
     path, scenario = grazing_path()
     assert separation_losses(path, DELTA) == (None, [])
-    metrics = run_metrics(path, scenario, [None], [], [])
-    assert metrics["min_separation_m"] is None and metrics["los_events"] == []
+    metrics = run_metrics(path, scenario, [None], [], [], False)
+    assert metrics.min_separation_m is None and metrics.los_events == ()
 
 
 # --- per aircraft: path length, final distance, arrival, fuel -------------------------------
@@ -265,11 +263,11 @@ def test_path_length_of_an_accelerating_turning_aircraft() -> None:
     )
     m1, m2 = aircraft_metrics(path, scenario, [None, None])
     total = steps * h
-    assert m1["path_length_m"] == pytest.approx(180 * total + 0.5 * 0.5 * total**2, rel=1e-12)
-    assert m2["path_length_m"] == pytest.approx(240 * total - 0.5 * 0.3 * total**2, rel=1e-12)
+    assert m1.path_length_m == pytest.approx(180 * total + 0.5 * 0.5 * total**2, rel=1e-12)
+    assert m2.path_length_m == pytest.approx(240 * total - 0.5 * 0.3 * total**2, rel=1e-12)
     # straight: the length is also the distance flown
-    assert m2["path_length_m"] == pytest.approx(s2[-1, 1] - s2[0, 1], rel=1e-12)
-    assert m2["final_distance_m"] == pytest.approx(300_000.0 - s2[-1, 1], rel=1e-12)
+    assert m2.path_length_m == pytest.approx(s2[-1, 1] - s2[0, 1], rel=1e-12)
+    assert m2.final_distance_m == pytest.approx(300_000.0 - s2[-1, 1], rel=1e-12)
 
 
 def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None:
@@ -286,83 +284,13 @@ def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None
     a1[1][times_ms > 35_000] = np.nan
     path = path_of(times_ms, ["AC1", "AC2"], a1, a2)
     m1, m2 = aircraft_metrics(path, scenario, [35_000, None])
-    assert m1["name"] == "AC1" and m2["name"] == "AC2"
-    assert m1["arrival_time_s"] == 35.0 and m2["arrival_time_s"] is None
-    assert m1["path_length_m"] == pytest.approx(7000.0, rel=1e-12)  # only while present
-    assert m2["path_length_m"] == pytest.approx(12_000.0, rel=1e-12)
-    assert m1["final_distance_m"] == pytest.approx(4500.0, rel=1e-12)
-    assert m2["final_distance_m"] == pytest.approx(288_000.0, rel=1e-12)
+    assert m1.name == "AC1" and m2.name == "AC2"
+    assert m1.arrival_time_s == 35.0 and m2.arrival_time_s is None
+    assert m1.path_length_m == pytest.approx(7000.0, rel=1e-12)  # only while present
+    assert m2.path_length_m == pytest.approx(12_000.0, rel=1e-12)
+    assert m1.final_distance_m == pytest.approx(4500.0, rel=1e-12)
+    assert m2.final_distance_m == pytest.approx(288_000.0, rel=1e-12)
     present = t <= 35.0
     expected_fuel = fuel_burned_kg(t[present], np.full(present.sum(), 200.0), np.zeros(8))
-    assert m1["fuel_kg"] == pytest.approx(float(expected_fuel), rel=1e-12)
-    assert 0.0 < m1["fuel_kg"] < m2["fuel_kg"]
-
-
-# --- compute -------------------------------------------------------------------------------
-
-
-def solve_row(layer: str, role: str, seconds: float, iterations: int, **flags: bool) -> Any:
-    return {
-        "t_ms": 0,
-        "layer": layer,
-        "role": role,
-        "aircraft": ["AC1"],
-        "total_time_s": seconds,
-        "iterations": iterations,
-        "elastic": flags.get("elastic", False),
-        "failed": flags.get("failed", False),
-    }
-
-
-def test_compute_metrics_from_solve_statistics() -> None:
-    layers = [
-        {"layer": "rough", "role": "global", "period_ms": 60_000, "horizon": 4},
-        {"layer": "fine", "role": "local", "period_ms": 10_000, "horizon": 6},
-        {"layer": "idle", "role": "local", "period_ms": 5_000, "horizon": 2},
-    ]
-    solves = [
-        solve_row("rough", "global", 0.5, 3),
-        solve_row("fine", "local", 0.1, 2),
-        solve_row("rough", "global", 1.5, 5, elastic=True),
-        solve_row("fine", "local", 0.3, 1, failed=True),
-        solve_row("fine", "local", 0.2, 4, elastic=True, failed=True),
-        solve_row("rough", "local", 9.0, 9),  # same layer name, another role: not "rough global"
-    ]
-    doc = compute_metrics(solves, layers)
-    rough, fine, idle = doc["layers"]
-    assert rough == {
-        "layer": "rough",
-        "role": "global",
-        "period_s": 60.0,
-        "horizon": 4,
-        "solves": 2,
-        "sqp_iterations": 8,
-        "total_s": 2.0,
-        "mean_s": 1.0,
-        "max_s": 1.5,
-        "elastic": 1,
-        "failures": 0,
-        "realtime_margin": 1.5 / 60.0,
-    }
-    assert fine["solves"] == 3 and fine["sqp_iterations"] == 7
-    assert fine["total_s"] == pytest.approx(0.6)
-    assert fine["mean_s"] == pytest.approx(0.2)
-    assert fine["max_s"] == 0.3
-    assert (fine["elastic"], fine["failures"]) == (1, 2)
-    assert fine["realtime_margin"] == pytest.approx(0.03)
-    assert idle == {
-        "layer": "idle",
-        "role": "local",
-        "period_s": 5.0,
-        "horizon": 2,
-        "solves": 0,
-        "sqp_iterations": 0,
-        "total_s": 0.0,
-        "mean_s": 0.0,
-        "max_s": 0.0,
-        "elastic": 0,
-        "failures": 0,
-        "realtime_margin": 0.0,
-    }
-    assert doc["total_s"] == pytest.approx(2.6)  # the layers' totals; the stray row is not one
-    assert compute_metrics([], []) == {"total_s": 0.0, "layers": []}
+    assert m1.fuel_kg == pytest.approx(float(expected_fuel), rel=1e-12)
+    assert 0.0 < m1.fuel_kg < m2.fuel_kg

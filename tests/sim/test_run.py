@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import signal
 from collections.abc import Callable
 from pathlib import Path
@@ -15,6 +14,7 @@ import zstandard
 
 from atcctl.io.mcap_log import LogWriter, read_log
 from atcctl.lang.compile import compile_source
+from atcctl.model.records import RunMetrics, SolveStats
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.replay import metrics_from_log
@@ -42,8 +42,8 @@ def controller(scenario: Scenario, name: str) -> Controller:
     return spec
 
 
-def without_compute_times(metrics: dict[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(metrics)
+def without_compute_times(metrics: RunMetrics) -> dict[str, Any]:
+    out = metrics.to_json()
     for layer in out["compute"]["layers"]:
         for key in COMPUTE_TIMES:
             del layer[key]
@@ -51,8 +51,8 @@ def without_compute_times(metrics: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def without_timing(solves: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{k: v for k, v in s.items() if k not in TIMING} for s in solves]
+def without_timing(solves: list[SolveStats]) -> list[dict[str, Any]]:
+    return [{k: v for k, v in s.to_json().items() if k not in TIMING} for s in solves]
 
 
 def assert_same_path(a: RunResult, b: RunResult) -> None:
@@ -100,9 +100,9 @@ def test_the_log_gives_back_the_run_s_metrics(
     result = run(scenario, controller(scenario, name), log)
     assert result.log == log and not result.interrupted
     if name == "blc":
-        assert result.metrics["los_events"]
+        assert result.metrics.los_events
     else:
-        assert result.metrics["intrusions"] and result.metrics["max_intrusion_m"] > 1000.0
+        assert result.metrics.intrusions and result.metrics.max_intrusion_m > 1000.0
 
     logged = read_log(log)
     assert logged.complete
@@ -134,18 +134,18 @@ def test_an_interrupted_run_leaves_a_finished_log(tmp_path: Path) -> None:
 
     result = run(scenario, controller(scenario, "blc"), log, progress)
     assert result.interrupted
-    assert result.metrics["interrupted"] is True
+    assert result.metrics.interrupted is True
     step_ms = scenario.settings.step_ms
     assert calls[-1] == 29 * step_ms
     assert int(result.path.times_ms[-1]) == 29 * step_ms  # everything up to the interruption
-    assert result.metrics["simulated_s"] == 29 * step_ms / 1000.0
-    assert result.solves and result.metrics["compute"]["layers"][0]["solves"] > 0
+    assert result.metrics.simulated_s == 29 * step_ms / 1000.0
+    assert result.solves and result.metrics.compute.layers[0].solves > 0
 
     logged = read_log(log)
     assert logged.complete
-    assert logged.metrics is not None and logged.metrics["interrupted"] is True
-    interrupted = [e for e in logged.events if e["kind"] == "interrupted"]
-    assert [e["t_ms"] for e in interrupted] == [29 * step_ms]
+    assert logged.metrics is not None and logged.metrics.interrupted is True
+    interrupted = [e for e in logged.events if e.kind == "interrupted"]
+    assert [e.t_ms for e in interrupted] == [29 * step_ms]
     assert logged.metrics == result.metrics
     compiled = compile_source(logged.source, logged.path)
     assert compiled.scenario is not None
