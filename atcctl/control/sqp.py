@@ -1,6 +1,6 @@
-"""Our SQP for one layer's NLP (CONTROL.md "SQP over qpsolvers").
+"""Our SQP for one layer's NLP (docs/control.md, "SQP over qpsolvers").
 
-Each iteration linearizes at the current plan, solves the sparse QP (atcctl/control/ocp.py) with a
+Each iteration linearizes at the current plan, solves the sparse QP (atcctl/control/ocp/) with a
 qpsolvers backend, and takes a backtracking line search on an exact ℓ1 merit function in which
 the states are re-simulated from the new inputs (a "rollout": every iterate is a flyable plan).
 The Hessian is the norm term's plus the dynamics' curvature weighted by the costates (the QP's
@@ -84,7 +84,7 @@ def shift(inputs: Array) -> Array:
 
 def initial_guess(ocp: Ocp) -> Array:
     """Straight flight at the present speed. Conflicts it runs into are resolved by the
-    linearization (ties turn right: see ocp._tangent)."""
+    linearization (ties turn right: see ocp.geometry.tangent)."""
     return ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
 
 

@@ -1,4 +1,4 @@
-"""ocp.py's closest point of approach between samples (the layer setting `closest_approach on`)."""
+"""ocp's closest point of approach between samples (the layer setting `closest_approach on`)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,206 @@
+"""The geometry the constraints are linearized with: predicted paths between samples and their
+closest point of approach, the tangent half-planes of the forbidden circles and of the separation
+circle, the side by which a track leaves a group of circles, and the relative track of a pair.
+
+Ties (a point exactly on the track through a centre, a head-on pair on one line) turn right, so
+that every run makes the same choice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from atcctl.control.ocp.scales import Array, IntArray
+from atcctl.model import dynamics
+from atcctl.model.scenario import Discretization
+
+PATH_GRID = 16  # points per interval searched for the closest point, before refinement
+
+
+def _path_motion(
+    states: Array, inputs: Array, t: Array, method: Discretization
+) -> tuple[Array, Array, Array]:
+    """Predicted position, velocity and acceleration (each (..., M, 2)) at times t (..., M)
+    into each interval (states (..., 4), inputs (..., 2)): the exact arc, or for Euler the
+    straight segment its step predicts."""
+    x, y, v, phi = (states[..., None, c] for c in range(4))
+    if method is Discretization.EULER:
+        direction = np.stack([np.sin(phi), np.cos(phi)], axis=-1)
+        position = np.stack([x, y], axis=-1) + (v * t)[..., None] * direction
+        velocity = np.broadcast_to(v[..., None] * direction, position.shape)
+        return position, velocity, np.zeros_like(position)
+    alpha, beta = inputs[..., None, 0], inputs[..., None, 1]
+    position = dynamics.position_at(states[..., None, :], inputs[..., None, :], t)
+    speed, heading = v + alpha * t, phi + beta * t
+    direction = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    across = np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+    velocity = speed[..., None] * direction
+    acceleration = alpha[..., None] * direction + (speed * beta)[..., None] * across
+    return position, velocity, acceleration
+
+
+def closest_approach(
+    states: Array,
+    inputs: Array,
+    other_states: Array,
+    other_inputs: Array,
+    period_s: float,
+    method: Discretization,
+) -> tuple[Array, Array]:
+    """The time t* (...,) into each interval at which two aircraft's predicted paths come
+    closest (each from ``states`` (..., 4) under ``inputs`` (..., 2)), and that distance.
+
+    The best of a grid of PATH_GRID + 1 instants, refined by Newton's method on d/dt ‖r‖² = 0
+    (r the relative position), so that t* and the distance are smooth in the plan; t* lies in
+    [0, period]."""
+
+    def relative(t: Array) -> tuple[Array, Array, Array]:
+        p, v, a = _path_motion(states, inputs, t, method)
+        q, w, b = _path_motion(other_states, other_inputs, t, method)
+        return p - q, v - w, a - b
+
+    lead = states.shape[:-1]
+    grid = np.broadcast_to(period_s * np.arange(PATH_GRID + 1) / PATH_GRID, (*lead, PATH_GRID + 1))
+    r, _, _ = relative(grid)
+    d2 = np.sum(r**2, axis=-1)
+    best = np.argmin(d2, axis=-1)
+    grid_t = period_s * best / PATH_GRID
+    grid_d = np.sqrt(np.take_along_axis(d2, best[..., None], -1)[..., 0])
+    t = grid_t[..., None]
+    for _ in range(3):
+        r, v, a = relative(t)
+        slope = np.sum(r * v, axis=-1)
+        curvature = np.sum(v * v, axis=-1) + np.sum(r * a, axis=-1)
+        step = np.where(curvature > 0, slope / np.where(curvature > 0, curvature, 1.0), 0.0)
+        t = np.clip(t - step, 0.0, period_s)
+    r, _, _ = relative(t)
+    d = np.linalg.norm(r, axis=-1)[..., 0]
+    # Newton went astray (a kink, a second minimum): the grid's point
+    worse = d > grid_d
+    return np.where(worse, grid_t, t[..., 0]), np.where(worse, grid_d, d)
+
+
+def unit_vectors(d: Array, fallback: Array) -> tuple[Array, Array]:
+    """Unit vectors of d (..., 2) and their norms; where d is exactly zero, ``fallback``."""
+    norm = np.linalg.norm(d, axis=-1)
+    safe = norm > 1e-9
+    unit = np.where(safe[..., None], d / np.where(safe, norm, 1.0)[..., None], fallback)
+    return unit, norm
+
+
+def tangent(
+    d: Array, heading: Array, radius: Array, side: Array | None = None
+) -> tuple[Array, Array]:
+    """Linearize ‖d‖ ≥ R (d = p − c) as n·d ≥ R: the outward normal n of a boundary point, and
+    n·d̄ at the current iterate.
+
+    Outside the circle the boundary point is the radial projection (the usual tangent
+    half-plane). Inside it, that normal points along the track, where steering cannot push, and
+    the SQP stalls; so the boundary point is the lateral one, reached by moving across the track
+    (``heading`` is the track direction), on ``side`` (a unit vector across the track; default:
+    the side the point already leans to, and the right when it is exactly on the track through
+    the centre: ties turn right, deterministically)."""
+    norm = np.linalg.norm(d, axis=-1)
+    outside = norm >= radius
+    radial = d / np.where(norm > 0, norm, 1.0)[..., None]
+    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    along = np.sum(d * track, axis=-1)
+    if side is None:
+        lateral = d - along[..., None] * track
+        lateral_norm = np.linalg.norm(lateral, axis=-1)
+        side = np.where(
+            (lateral_norm > 1e-6 * radius)[..., None],
+            lateral / np.where(lateral_norm > 0, lateral_norm, 1.0)[..., None],
+            _right_of(heading),
+        )
+    across = np.sqrt(np.maximum(radius**2 - along**2, 0.0))
+    boundary = along[..., None] * track + across[..., None] * side
+    inner = boundary / radius[..., None]
+    n = np.where(outside[..., None], radial, inner)
+    return n, np.sum(n * d, axis=-1)
+
+
+def _circle_groups(centers: Array, radii: Array) -> IntArray:
+    """Connected groups of overlapping circles (a wall of circles is one obstacle)."""
+    m = radii.size
+    group = np.arange(m, dtype=np.int64)
+    if m > 1:
+        d = np.linalg.norm(centers[:, None, :] - centers[None, :, :], axis=-1)
+        touch = d < radii[:, None] + radii[None, :]
+        for _ in range(m):  # label propagation: at most m rounds
+            group = np.min(np.where(touch, group[None, :], m), axis=1)
+    return group
+
+
+def exit_side(
+    points: Array,
+    heading: Array,
+    centers: Array,
+    radii: Array,
+    aircraft: IntArray,
+    areas: IntArray,
+    steps: IntArray,
+) -> Array:
+    """For points inside forbidden areas, the side (a unit vector across the track) by which
+    to leave.
+
+    Each point's own choice is its nearer lateral exit from the union of the chords across its
+    track (a point in the overlap of two circles must leave both on the same side). A plan that
+    crosses a group of overlapping circles must also pass all of it on one side, or the
+    linearized constraints contradict each other from one step to the next: so within a group,
+    the aircraft's earliest point inside decides, and every other point takes the side of its
+    track that points the same way. Ties, and points exactly on a symmetric axis, go right."""
+    right = _right_of(heading)  # (r, 2)
+    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    rel = centers[None, :, :] - points[:, None, :]  # (r, m, 2)
+    along = np.sum(rel * track[:, None, :], axis=-1)
+    lat = np.sum(rel * right[:, None, :], axis=-1)  # centre's offset to the right of the point
+    half = np.sqrt(np.maximum(radii[None, :] ** 2 - along**2, 0.0))
+    cut = np.abs(along) < radii[None, :]  # the line across the track meets the circle
+    lo = np.where(cut, lat - half, np.inf)
+    hi = np.where(cut, lat + half, -np.inf)
+    # grow [low, high] from the point (0) over every chord that overlaps it
+    low = np.zeros(len(points))
+    high = np.zeros(len(points))
+    for _ in range(radii.size):
+        touching = cut & (lo <= high[:, None]) & (hi >= low[:, None])
+        low = np.minimum(low, np.min(np.where(touching, lo, 0.0), axis=1))
+        high = np.maximum(high, np.max(np.where(touching, hi, 0.0), axis=1))
+    # within a millimetre (rounding of sin/cos of the heading) it is a tie: right
+    own = np.where((high <= -low + 1e-3)[:, None], right, -right)
+
+    inside = np.linalg.norm(points - centers[areas], axis=1) < radii[areas]
+    groups = _circle_groups(centers, radii)
+    in_group = np.bincount(groups, minlength=radii.size)[groups[areas]] > 1
+    deciding = inside & in_group
+    if not deciding.any():
+        return own
+    key = aircraft * radii.size + groups[areas]
+    order = np.lexsort((np.arange(len(points)), steps, ~deciding, key))  # earliest inside first
+    keys, at = np.unique(key[order], return_index=True)
+    first = np.zeros(int(key.max()) + 1, dtype=np.int64)
+    first[keys] = order[at]
+    leader = first[key]
+    use = in_group & deciding[leader]
+    aligned = np.where((np.sum(right * own[leader], axis=1) >= 0)[:, None], right, -right)
+    return np.where(use[:, None], aligned, own)
+
+
+def relative_track(heading_i: Array, heading_j: Array) -> Array:
+    """The direction of i's motion relative to j (equal speeds assumed, as the tie rule only
+    needs a side); i's own heading when they fly the same way."""
+    dx = np.sin(heading_i) - np.sin(heading_j)
+    dy = np.cos(heading_i) - np.cos(heading_j)
+    return np.where(np.hypot(dx, dy) > 1e-9, np.arctan2(dx, dy), heading_i)
+
+
+def _right_of(heading: Array) -> Array:
+    """The unit vector to the right of a heading (clockwise from north): ties turn right."""
+    return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+
+
+def heading_at(start: Array, held: Array, t: Array, method: Discretization) -> Array:
+    """The predicted heading at time t into an interval (Euler: the sample's, held)."""
+    if method is Discretization.EULER:
+        return start[:, 3]
+    return start[:, 3] + held[:, 1] * t

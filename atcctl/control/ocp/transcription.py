@@ -1,0 +1,366 @@
+"""The QP of one solve at an SQP iterate: one method per family of rows, which build() assembles.
+
+The QP is in multiple-shooting form (input and state steps, the linearized dynamics as equality
+rows), sparse, in the scaled variables of scales.py. The L1 terms are exact through slack
+variables. build() calls the row families in a fixed order, and the order is part of the result:
+it numbers the rows and decides in which order duplicate entries are summed, hence the rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from atcctl.control.ocp.geometry import (
+    PATH_GRID,
+    closest_approach,
+    exit_side,
+    heading_at,
+    relative_track,
+    tangent,
+    unit_vectors,
+)
+from atcctl.control.ocp.problem import MIN_TERMINAL_DISTANCE, Ocp, input_changes, l1_terms
+from atcctl.control.ocp.scales import LENGTH_SCALE, SPEED_SCALE, STATE_SCALE, Array, IntArray
+from atcctl.control.ocp.sparsity import (
+    Inequalities,
+    Layout,
+    Pattern,
+    Triplets,
+    closest_approach_rows,
+    prune,
+)
+from atcctl.control.qp import Qp
+from atcctl.model import dynamics
+
+INPUT_REGULARIZATION = 1e-9  # on the scaled input steps, for a strictly convex QP
+
+
+class QpBuilder:
+    """Builds the QP of one solve at each SQP iterate. The pruned rows and the column layout are
+    fixed for the solve; only values change between iterations."""
+
+    def __init__(self, ocp: Ocp) -> None:
+        self.ocp = ocp
+        self.free_idx = np.flatnonzero(ocp.free)
+        self.su = ocp.input_scale[self.free_idx]
+        self.terms = l1_terms(ocp)
+        self.layout = Layout.of(ocp.n_aircraft, ocp.horizon, self.free_idx.size, len(self.terms))
+        self.rows = prune(ocp)
+        self.cpa = closest_approach_rows(ocp, self.rows)
+        self.obj = ocp.objective_scale
+        self.patterns: dict[str, Pattern] = {}
+
+    def build(self, inputs: Array, states: Array, costates: Array, elastic: float | None) -> Qp:
+        """The QP at (inputs, states) with the dynamics' curvature weighted by ``costates``
+        (n, N, 4); with ``elastic`` = ρ, every inequality row gets a slack penalized by ρ."""
+        eq = self._dynamics_rows(inputs, states)
+        ineq = Inequalities()
+        self._speed_rows(ineq, states)
+        self._forbidden_rows(ineq, states)
+        self._separation_rows(ineq, states)
+        self._closest_approach_rows(ineq, inputs, states)
+        self._setpoint_rows(ineq, states)
+        self._l1_rows(ineq, inputs)
+        q, p_mat = self._cost(inputs, states, costates)
+        lb, ub = self._bounds(inputs)
+        h_vec = np.concatenate(ineq.rhs) if ineq.rhs else np.zeros(0)
+        if elastic is not None:
+            q, lb, ub = self._elastic_columns(ineq, q, lb, ub, elastic)
+        n_total, n_eq = q.size, self.layout.dx.size
+        tag = "elastic" if elastic is not None else "exact"
+        return Qp(
+            # symmetric as built: every block is added whole, at (i, j) and at (j, i)
+            P=p_mat.matrix((n_total, n_total), self.patterns, "P" + tag),
+            q=q,
+            G=ineq.g.matrix((ineq.n_rows, n_total), self.patterns, "G" + tag),
+            h=h_vec,
+            A=eq.matrix((n_eq, n_total), self.patterns, "A" + tag),
+            b=np.zeros(n_eq),
+            lb=lb,
+            ub=ub,
+        )
+
+    # --- equality rows ---
+
+    def _dynamics_rows(self, inputs: Array, states: Array) -> Triplets:
+        """dx_{k+1} − Ã_k dx_k − B̃_k du_k = 0, scaled by the state scale."""
+        ocp, lay = self.ocp, self.layout
+        n, big_n = ocp.n_aircraft, ocp.horizon
+        sx = STATE_SCALE
+        _, a, b = dynamics.step_jacobians(states[:, :-1], inputs, ocp.period_s, ocp.method)
+        eq = Triplets()
+        row = (np.arange(n * big_n * 4, dtype=np.int64)).reshape(n, big_n, 4)
+        eq.add(row, lay.dx, np.ones((n, big_n, 4)))
+        a_s = a / sx[:, None] * sx[None, :]  # Sx⁻¹ A Sx
+        eq.add(row[:, 1:, :, None], lay.dx[:, :-1, None, :], -a_s[:, 1:])
+        if self.free_idx.size:
+            b_s = b[..., self.free_idx] / sx[:, None] * self.su[None, :]
+            eq.add(row[:, :, :, None], lay.du[:, :, None, :], -b_s)
+        return eq
+
+    # --- inequality rows G d ≤ h, in build()'s order ---
+
+    def _speed_rows(self, ineq: Inequalities, states: Array) -> None:
+        """v_min ≤ v_{k+1} ≤ v_max, when acceleration is a decision variable."""
+        ocp = self.ocp
+        if not ocp.free[0]:
+            return
+        v = states[:, 1:, 2].ravel()
+        cols = self.layout.dx[:, :, 2].ravel()
+        r = ineq.block(2 * v.size, True)
+        ineq.g.add(r[: v.size], cols, np.ones(v.size))
+        ineq.g.add(r[v.size :], cols, -np.ones(v.size))
+        ineq.rhs += [(ocp.v_max - v) / SPEED_SCALE, (v - ocp.v_min) / SPEED_SCALE]
+
+    def _forbidden_rows(self, ineq: Inequalities, states: Array) -> None:
+        """n·(p − c) ≥ R, tangent at a boundary point (see geometry.tangent)."""
+        ocp, rows = self.ocp, self.rows
+        if not rows.c_ac.size:
+            return
+        st = states[rows.c_ac, rows.c_step]
+        side = exit_side(
+            st[:, :2], st[:, 3], ocp.centers, ocp.radii, rows.c_ac, rows.c_area, rows.c_step
+        )
+        nrm, lhs = tangent(
+            st[:, :2] - ocp.centers[rows.c_area], st[:, 3], ocp.radii[rows.c_area], side
+        )
+        r = ineq.block(rows.c_ac.size, True)
+        cols = self.layout.dx[rows.c_ac, rows.c_step - 1, :2]
+        ineq.g.add(r[:, None], cols, -nrm)
+        ineq.rhs.append((lhs - ocp.radii[rows.c_area]) / LENGTH_SCALE)
+
+    def _separation_rows(self, ineq: Inequalities, states: Array) -> None:
+        """n·(p_i − p_j) ≥ δ at the samples, tangent across the relative track (head-on pairs
+        exactly on one line: aircraft i passes on the right of its relative motion)."""
+        ocp, rows, lay = self.ocp, self.rows, self.layout
+        if not rows.s_i.size:
+            return
+        assert ocp.separation_m is not None
+        si = states[rows.s_i, rows.s_step]
+        sj = states[rows.s_j, rows.s_step]
+        nrm, lhs = tangent(
+            si[:, :2] - sj[:, :2],
+            relative_track(si[:, 3], sj[:, 3]),
+            np.full(rows.s_i.size, ocp.separation_m),
+        )
+        r = ineq.block(rows.s_i.size, True)
+        ineq.g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
+        ineq.g.add(r[:, None], lay.dx[rows.s_j, rows.s_step - 1, :2], nrm)
+        ineq.rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
+
+    def _closest_approach_rows(self, ineq: Inequalities, inputs: Array, states: Array) -> None:
+        """The separation again, at each pair's closest approach within the interval before the
+        sample (layer setting `closest_approach on`)."""
+        ocp, k = self.ocp, self.cpa
+        if not k.size:
+            return
+        assert ocp.separation_m is not None
+        h = ocp.period_s
+        i, j, interval = self.rows.s_i[k], self.rows.s_j[k], self.rows.s_step[k] - 1
+        t_star, _ = closest_approach(
+            states[i, interval],
+            inputs[i, interval],
+            states[j, interval],
+            inputs[j, interval],
+            h,
+            ocp.method,
+        )
+        # x_0 is fixed: a point at the very start of the first interval would be a row without
+        # variables
+        t_star = np.where(interval == 0, np.maximum(t_star, h / PATH_GRID), t_star)
+        pi, jxi, jui = dynamics.position_jacobians(
+            states[i, interval], inputs[i, interval], t_star, ocp.method
+        )
+        pj, jxj, juj = dynamics.position_jacobians(
+            states[j, interval], inputs[j, interval], t_star, ocp.method
+        )
+        hi = heading_at(states[i, interval], inputs[i, interval], t_star, ocp.method)
+        hj = heading_at(states[j, interval], inputs[j, interval], t_star, ocp.method)
+        nrm, lhs = tangent(pi - pj, relative_track(hi, hj), np.full(k.size, ocp.separation_m))
+        r = ineq.block(k.size, True)
+        self._add_position_rows(ineq.g, r, i, interval, -nrm, jxi, jui)
+        self._add_position_rows(ineq.g, r, j, interval, nrm, jxj, juj)
+        ineq.rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
+
+    def _add_position_rows(
+        self,
+        g: Triplets,
+        r: IntArray,
+        aircraft: IntArray,
+        interval: IntArray,
+        coefficient: Array,
+        jac_x: Array,
+        jac_u: Array,
+    ) -> None:
+        """Rows r get coefficient·(∂p/∂x · dx_k + ∂p/∂u · du_k) in the scaled variables, for a
+        position p inside interval k (k = 0 starts at the fixed x_0: no state columns)."""
+        lay = self.layout
+        row_x = np.einsum("ri,rij->rj", coefficient, jac_x) * STATE_SCALE / LENGTH_SCALE
+        later = interval >= 1
+        if later.any():
+            g.add(r[later, None], lay.dx[aircraft[later], interval[later] - 1, :], row_x[later])
+        if self.free_idx.size:
+            row_u = np.einsum("ri,rij->rj", coefficient, jac_u[:, :, self.free_idx]) * (
+                self.su / LENGTH_SCALE
+            )
+            g.add(r[:, None], lay.du[aircraft, interval, :], row_u)
+
+    def _setpoint_rows(self, ineq: Inequalities, states: Array) -> None:
+        """Setpoint circles (convex): n·dp ≤ (r − ‖p̄ − s‖) / L."""
+        ocp = self.ocp
+        if not ocp.sp_step.size:
+            return
+        p = states[ocp.sp_aircraft, ocp.sp_step, :2]
+        nrm, dist = unit_vectors(p - ocp.sp_center, np.array([1.0, 0.0]))
+        r = ineq.block(ocp.sp_step.size, True)
+        ineq.g.add(r[:, None], self.layout.dx[ocp.sp_aircraft, ocp.sp_step - 1, :2], nrm)
+        ineq.rhs.append((ocp.sp_radius - dist) / LENGTH_SCALE)
+
+    def _l1_rows(self, ineq: Inequalities, inputs: Array) -> None:
+        """±unit·(u + su·du) − s ≤ ∓unit·ū, and the same on Δu, whose step is du_k − du_{k−1}.
+        Hard rows: a slack can always grow to meet them."""
+        n, big_n = self.ocp.n_aircraft, self.ocp.horizon
+        lay, su = self.layout, self.su
+        values = self._slack_arguments(inputs)
+        for t, ((c, is_change, _w, unit), value) in enumerate(zip(self.terms, values, strict=True)):
+            fi = int(np.flatnonzero(self.free_idx == c)[0])
+            cols_u = lay.du[:, :, fi]
+            for sign in (1.0, -1.0):
+                r = ineq.block(n * big_n, False).reshape(n, big_n)
+                ineq.g.add(r, cols_u, sign * unit * su[fi])
+                if is_change:
+                    ineq.g.add(r[:, 1:], cols_u[:, :-1], -sign * unit * su[fi])
+                ineq.g.add(r, lay.slack[t], -1.0)
+                ineq.rhs.append((-sign * unit * value).ravel())
+
+    def _slack_arguments(self, inputs: Array) -> list[Array]:
+        """Per L1 term, what its slack bounds (n, N): ū_c, or Δū_c."""
+        changes = input_changes(self.ocp.u_prev, inputs)
+        return [(changes if term.change else inputs)[:, :, term.input] for term in self.terms]
+
+    # --- objective, bounds, elastic columns ---
+
+    def _cost(self, inputs: Array, states: Array, costates: Array) -> tuple[Array, Triplets]:
+        """The scaled cost's gradient q and Hessian P: the terminal norm's (the norm's curvature
+        across the line to the target), the slacks' weights, the dynamics' curvature, and a
+        regularization of the input steps."""
+        ocp, lay = self.ocp, self.layout
+        n = ocp.n_aircraft
+        q = np.zeros(lay.n_vars)
+        p_mat = Triplets()
+        obj = self.obj
+        w_f = ocp.weights.destination
+        if w_f > 0:
+            ends = ocp.terminal
+            d = states[np.arange(n), ends, :2] - ocp.targets
+            unit_d, norm = unit_vectors(d, np.array([1.0, 0.0]))
+            cols = lay.dx[np.arange(n), ends - 1, :2]
+            q[cols] += obj * w_f * LENGTH_SCALE * unit_d
+            hess = (np.eye(2) - unit_d[:, :, None] * unit_d[:, None, :]) / np.maximum(
+                norm, MIN_TERMINAL_DISTANCE
+            )[:, None, None]
+            p_mat.add(cols[:, :, None], cols[:, None, :], obj * w_f * LENGTH_SCALE**2 * hess)
+        for t, term in enumerate(self.terms):
+            q[lay.slack[t]] = obj * term.weight
+        self._dynamics_curvature(inputs, states, costates, p_mat)
+        if self.free_idx.size:
+            p_mat.add(lay.du.ravel(), lay.du.ravel(), INPUT_REGULARIZATION)
+        return q, p_mat
+
+    def _dynamics_curvature(
+        self, inputs: Array, states: Array, costates: Array, p_mat: Triplets
+    ) -> None:
+        """Σ_k λ_kᵀ ∇²f_k over (x_k, u_k), each block clipped to PSD (the prototype's finding:
+        without the dynamics' curvature the SQP does not converge)."""
+        ocp, lay = self.ocp, self.layout
+        nf = self.free_idx.size
+        if nf == 0:
+            return
+        hess = dynamics.step_hessian_weighted(
+            states[:, :-1], inputs, ocp.period_s, ocp.method, costates
+        )  # (n, N, 6, 6) physical
+        scale = np.concatenate([STATE_SCALE, ocp.input_scale])
+        hess = hess * scale[:, None] * scale[None, :]
+        keep = np.concatenate([np.arange(4), 4 + self.free_idx])
+        hess = hess[..., keep[:, None], keep[None, :]]
+        # step 0: x_0 is fixed, only the input block remains
+        h0 = _clip_psd(hess[:, 0, 4:, 4:])
+        c0 = lay.du[:, 0, :]
+        p_mat.add(c0[:, :, None], c0[:, None, :], h0)
+        if ocp.horizon > 1:
+            hk = _clip_psd(hess[:, 1:])
+            cols = np.concatenate([lay.dx[:, :-1, :], lay.du[:, 1:, :]], axis=-1)
+            p_mat.add(cols[..., :, None], cols[..., None, :], hk)
+
+    def _bounds(self, inputs: Array) -> tuple[Array, Array]:
+        """The input bounds on the input steps and the slacks' sign; states are free (their
+        bounds are rows)."""
+        ocp, lay = self.ocp, self.layout
+        lb = np.full(lay.n_vars, -np.inf)
+        ub = np.full(lay.n_vars, np.inf)
+        if self.free_idx.size:
+            u_free = inputs[:, :, self.free_idx]
+            lb[lay.du] = (ocp.u_min[self.free_idx] - u_free) / self.su
+            ub[lay.du] = (ocp.u_max[self.free_idx] - u_free) / self.su
+        lb[lay.slack] = 0.0
+        return lb, ub
+
+    def _elastic_columns(
+        self, ineq: Inequalities, q: Array, lb: Array, ub: Array, penalty: float
+    ) -> tuple[Array, Array, Array]:
+        """One nonnegative slack per soft row at price ``penalty``, so that the QP always has a
+        solution; returns q, lb and ub extended by those columns."""
+        soft_rows = np.concatenate(ineq.soft) if ineq.soft else np.zeros(0, dtype=np.int64)
+        e_cols = self.layout.n_vars + np.arange(soft_rows.size, dtype=np.int64)
+        ineq.g.add(soft_rows, e_cols, -1.0)
+        return (
+            np.concatenate([q, np.full(soft_rows.size, penalty)]),
+            np.concatenate([lb, np.zeros(soft_rows.size)]),
+            np.concatenate([ub, np.full(soft_rows.size, np.inf)]),
+        )
+
+    # --- reading a solution ---
+
+    def step_inputs(self, x: Array) -> Array:
+        """The input step (n, N, 2) in SI from a QP solution."""
+        ocp, lay = self.ocp, self.layout
+        du = np.zeros((ocp.n_aircraft, ocp.horizon, 2))
+        if self.free_idx.size:
+            du[:, :, self.free_idx] = x[lay.du] * self.su
+        return du
+
+    def reference_point(self, inputs: Array) -> Array:
+        """The current plan in the QP's variables: zero steps, and the L1 slacks at the values
+        the plan gives them (|u|, |Δu|) — where the KKT residual is evaluated."""
+        lay = self.layout
+        x = np.zeros(lay.n_vars)
+        values = self._slack_arguments(inputs)
+        for t, (term, value) in enumerate(zip(self.terms, values, strict=True)):
+            x[lay.slack[t]] = term.unit * np.abs(value)
+        return x
+
+    def model_decrease(self, x: Array, inputs: Array, states: Array) -> float:
+        """Predicted change of the scaled cost's linear model (gradient and L1 slacks) along the
+        QP step: the directional derivative the line search compares against (≤ 0)."""
+        ocp, lay = self.ocp, self.layout
+        change = 0.0
+        w_f = ocp.weights.destination
+        if w_f > 0:
+            rows, ends = np.arange(ocp.n_aircraft), ocp.terminal
+            d = states[rows, ends, :2] - ocp.targets
+            unit_d, _ = unit_vectors(d, np.array([1.0, 0.0]))
+            step = x[lay.dx[rows, ends - 1, :2]]
+            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * step))
+        values = self._slack_arguments(inputs)
+        for t, ((_c, _ch, weight, unit), old) in enumerate(zip(self.terms, values, strict=True)):
+            change += float(self.obj * weight * np.sum(x[lay.slack[t]] - unit * np.abs(old)))
+        return change
+
+
+def _clip_psd(blocks: Array) -> Array:
+    """Each symmetric block (..., k, k) with its negative eigenvalues set to zero."""
+    sym = 0.5 * (blocks + np.swapaxes(blocks, -1, -2))
+    vals, vecs = np.linalg.eigh(sym)
+    vals = np.maximum(vals, 0.0)
+    clipped: Array = np.einsum("...ij,...j,...kj->...ik", vecs, vals, vecs)
+    return clipped
