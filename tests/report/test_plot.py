@@ -4,6 +4,9 @@ several logs are overlaid, and the command's exit codes; ``compare --plots``."""
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +17,7 @@ from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 from typer.testing import CliRunner, Result
 
+import atcctl
 from atcctl.cli import PlotKind, app
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lang.compile import compile_source
@@ -267,6 +271,17 @@ def test_compute_has_a_period_line_per_layer(runs: dict[str, LoggedRun], tmp_pat
     n_rough = sum(s["layer"] == "rough" for s in solves)
     assert f"rough (global): {n_rough} solves" in legend(fig)
     assert f"detailed (local): {len(solves) - n_rough} solves" in legend(fig)
+
+
+def test_importing_the_package_does_not_import_matplotlib() -> None:
+    """The command line imports atcctl.report.plot; matplotlib loads only when a kind draws."""
+    code = "import sys, atcctl.report.plot; print('matplotlib' in sys.modules)"
+    here = str(Path(atcctl.__file__).parents[1])  # this tree's atcctl, not an installed one
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([here, os.environ.get("PYTHONPATH", "")])}
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    assert result.stdout.strip() == "False"
 
 
 def test_an_unknown_suffix_is_a_value_error(runs: dict[str, LoggedRun], tmp_path: Path) -> None:
