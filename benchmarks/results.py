@@ -271,7 +271,7 @@ def scenario3() -> Section:
         level_disagreement(case.logs["blc-wide"]),
         level_disagreement(case.logs["blc"]),
     )
-    periods = len([p for p in case.logs["blc"].plans if p["role"] == "global"]) - 1
+    periods = len([p for p in case.logs["blc"].plans if p.role == "global"]) - 1
     holds_wide = wide_asked > 0 and wide >= wide_asked / 2 and narrow == 0
     curve_final, curve_next = turning_deg(case.logs["blc-feedback"]), turning_deg(case.logs["blc"])
     # between area1 (passed at about 950 s) and area2 (reached at 2700 s): a straight shortest path

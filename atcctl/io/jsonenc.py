@@ -11,19 +11,11 @@ from enum import Enum
 from typing import Any, Final
 
 import numpy as np
-from numpy.typing import NDArray
 
+from atcctl.model.records import finite_lists
 from atcctl.model.scenario import BiLevel, Scenario
 
-
-def json_array(values: NDArray[Any]) -> Any:
-    """A float array as nested lists, with non-finite entries as None."""
-    a = np.asarray(values, dtype=np.float64)
-    if np.isfinite(a).all():
-        return a.tolist()  # the same Python floats, without the object array
-    out = a.astype(object)
-    out[~np.isfinite(a)] = None
-    return out.tolist()
+json_array = finite_lists  # a float array as nested lists, non-finite entries as None
 
 
 def jsonable(value: Any) -> Any:

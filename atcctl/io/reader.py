@@ -6,7 +6,6 @@ means "none", e.g. no arrival time)."""
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,15 @@ from atcctl.io.format import (
     TOPIC_SOLVE,
     LogError,
 )
-from atcctl.model.records import Event, LayerInfo, RecordError, RunMetrics, SolveStats
+from atcctl.model.records import (
+    Event,
+    LayerInfo,
+    Plan,
+    RecordError,
+    RunMetrics,
+    SetpointUpdate,
+    SolveStats,
+)
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -53,8 +60,8 @@ class LoggedRun:
     names: list[str]
     states: FloatArray  # (T, n, 4), NaN where an aircraft was absent
     inputs: FloatArray  # (T, n, 2), likewise
-    plans: list[dict[str, Any]]
-    setpoints: list[dict[str, Any]]
+    plans: list[Plan]
+    setpoints: list[SetpointUpdate]
     solves: list[SolveStats]
     events: list[Event]
     metrics: RunMetrics | None
@@ -133,15 +140,6 @@ def _collect(f: IO[bytes]) -> tuple[_Collected, bool]:
     return out, out.footer and reading.clean_end
 
 
-def _nan_lists(values: Any) -> Any:
-    """Nested JSON lists with None for non-finite numbers → the same lists with NaN."""
-    if values is None:
-        return math.nan
-    if isinstance(values, list):
-        return [_nan_lists(v) for v in values]
-    return float(values)
-
-
 def _plant_arrays(
     plant: list[dict[str, Any]], names: list[str]
 ) -> tuple[IntArray, FloatArray, FloatArray]:
@@ -188,14 +186,10 @@ def read_log(path: Path) -> LoggedRun:
     model = run.get("model") or {}
     names = [str(a["name"]) for a in model.get("aircraft", [])]
     times, states, inputs = _plant_arrays(collected.plant, names)
-    for doc in collected.plans:
-        doc["states"] = _nan_lists(doc["states"])
-        doc["inputs"] = _nan_lists(doc["inputs"])
-    for doc in collected.setpoints:
-        doc["positions"] = _nan_lists(doc["positions"])
-        doc["radius_m"] = _nan_lists(doc["radius_m"])
     try:
         layers = tuple(LayerInfo.from_json(x) for x in run.get("layers", []))
+        plans = [Plan.from_json(doc) for doc in collected.plans]
+        setpoints = [SetpointUpdate.from_json(doc) for doc in collected.setpoints]
         solves = [SolveStats.from_json(doc) for doc in collected.solves]
         events = [Event.from_json(doc) for doc in collected.events]
         metrics = None if collected.metrics is None else RunMetrics.from_json(collected.metrics)
@@ -213,8 +207,8 @@ def read_log(path: Path) -> LoggedRun:
         names=names,
         states=states,
         inputs=inputs,
-        plans=collected.plans,
-        setpoints=collected.setpoints,
+        plans=plans,
+        setpoints=setpoints,
         solves=solves,
         events=events,
         metrics=metrics,

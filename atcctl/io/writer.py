@@ -36,7 +36,14 @@ from atcctl.io.format import (
 from atcctl.io.jsonenc import encode, json_array, json_text, jsonable, scenario_to_json
 from atcctl.io.scene import PALETTE, Scene
 from atcctl.io.schemas import topic_schema
-from atcctl.model.records import EventKind, LayerInfo, RunMetrics, SolveStats
+from atcctl.model.records import (
+    EventKind,
+    LayerInfo,
+    Plan,
+    RunMetrics,
+    SetpointUpdate,
+    SolveStats,
+)
 from atcctl.model.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -196,19 +203,8 @@ class LogWriter:
         n = len(names)
         s = _check_shape("plan states", states, (n, None, 4))
         u = _check_shape("plan inputs", inputs, (n, s.shape[1] - 1, 2))
-        self._write(
-            TOPIC_PLAN,
-            t_ms,
-            {
-                "t_ms": t_ms,
-                "layer": layer,
-                "role": str(role),
-                "period_ms": int(period_ms),
-                "names": list(names),
-                "states": json_array(s),
-                "inputs": json_array(u),
-            },
-        )
+        plan = Plan(t_ms, layer, str(role), int(period_ms), tuple(names), s, u)
+        self._write(TOPIC_PLAN, t_ms, plan.to_json())
         for i, name in enumerate(names):
             self._scene.plans[(layer, name)] = (str(role), s[i, :, :2].copy())
 
@@ -229,17 +225,10 @@ class LogWriter:
                 f"of shape {times.shape}"
             )
         p = _check_shape("setpoint positions", positions, (len(names), times.shape[0], 2))
-        self._write(
-            TOPIC_SETPOINTS,
-            t_ms,
-            {
-                "t_ms": t_ms,
-                "names": list(names),
-                "times_ms": [int(v) for v in times],
-                "positions": json_array(p),
-                "radius_m": jsonable(float(radius_m)),
-            },
+        update = SetpointUpdate(
+            t_ms, tuple(names), tuple(int(v) for v in times), p, float(radius_m)
         )
+        self._write(TOPIC_SETPOINTS, t_ms, update.to_json())
         for i, name in enumerate(names):
             self._scene.setpoints[name] = (p[i].copy(), float(radius_m))
 

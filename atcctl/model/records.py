@@ -16,6 +16,7 @@ from enum import StrEnum
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = [
     "AircraftMetrics",
@@ -25,16 +26,19 @@ __all__ = [
     "Intrusion",
     "LayerCompute",
     "LayerInfo",
+    "Plan",
     "RecordError",
     "ResultDocument",
     "RunMetrics",
     "SeparationLoss",
+    "SetpointUpdate",
     "SolveStats",
     "add_reductions",
     "reduction",
 ]
 
 Json = dict[str, Any]
+FloatArray = NDArray[np.float64]
 
 
 class RecordError(ValueError):
@@ -127,6 +131,35 @@ def _items(doc: Any, key: str, what: str) -> list[Any]:
     if not isinstance(value, list):
         raise RecordError(f"{what}: field '{key}' should be a list, found {value!r}")
     return value
+
+
+def finite_lists(values: Any) -> Any:
+    """A float array as nested lists, with non-finite entries as None (JSON has no NaN)."""
+    a = np.asarray(values, dtype=np.float64)
+    if np.isfinite(a).all():
+        return a.tolist()  # the same Python floats, without the object array
+    out = a.astype(object)
+    out[~np.isfinite(a)] = None
+    return out.tolist()
+
+
+def _array(doc: Any, key: str, what: str, shape: tuple[int | None, ...]) -> FloatArray:
+    """A float array field; ``null`` entries read as NaN. ``shape``: None for any length."""
+    value = _field(doc, key, what)
+    try:
+        a = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = None
+    if a is not None and a.size == 0 and len(shape) > 1:
+        a = a.reshape(0, *(0 if d is None else d for d in shape[1:]))
+    if (
+        a is None
+        or a.ndim != len(shape)
+        or any(d is not None and d != n for d, n in zip(shape, a.shape, strict=True))
+    ):
+        shown = ", ".join("*" if d is None else str(d) for d in shape)
+        raise RecordError(f"{what}: field '{key}' should be numbers of shape ({shown})")
+    return a
 
 
 @dataclass(frozen=True)
@@ -240,6 +273,95 @@ class SolveStats:
             backend=_text(doc, "backend", what),
             failed=_flag(doc, "failed", what),
             **floats,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One layer's plan for a group of aircraft (an ``/atcctl/plan`` message): the predicted
+    states (n, N+1, 4) at t + k·period_ms, k = 0…N, and inputs (n, N, 2); NaN where not finite.
+    Equal when their JSON is (NaN equal to NaN)."""
+
+    t_ms: int
+    layer: str
+    role: str
+    period_ms: int
+    names: tuple[str, ...]
+    states: FloatArray
+    inputs: FloatArray
+
+    def to_json(self) -> Json:
+        return {
+            "t_ms": self.t_ms,
+            "layer": self.layer,
+            "role": self.role,
+            "period_ms": self.period_ms,
+            "names": list(self.names),
+            "states": finite_lists(self.states),
+            "inputs": finite_lists(self.inputs),
+        }
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Plan) and self.to_json() == other.to_json()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @classmethod
+    def from_json(cls, doc: Any) -> Plan:
+        what = "an /atcctl/plan message"
+        names = _names(doc, "names", what)
+        states = _array(doc, "states", what, (len(names), None, 4))
+        steps = max(states.shape[1] - 1, 0)
+        return cls(
+            _integer(doc, "t_ms", what),
+            _text(doc, "layer", what),
+            _text(doc, "role", what),
+            _integer(doc, "period_ms", what),
+            names,
+            states,
+            _array(doc, "inputs", what, (len(names), steps, 2)),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SetpointUpdate:
+    """The setpoints a bi-level controller hands its local layer (an ``/atcctl/setpoints``
+    message): circles of ``radius_m`` around positions (n, K, 2) m, at times (K,) ms. Equal when
+    their JSON is."""
+
+    t_ms: int
+    names: tuple[str, ...]
+    times_ms: tuple[int, ...]
+    positions: FloatArray
+    radius_m: float
+
+    def to_json(self) -> Json:
+        return {
+            "t_ms": self.t_ms,
+            "names": list(self.names),
+            "times_ms": list(self.times_ms),
+            "positions": finite_lists(self.positions),
+            "radius_m": self.radius_m if math.isfinite(self.radius_m) else None,
+        }
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, SetpointUpdate) and self.to_json() == other.to_json()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @classmethod
+    def from_json(cls, doc: Any) -> SetpointUpdate:
+        what = "an /atcctl/setpoints message"
+        names = _names(doc, "names", what)
+        times = _items(doc, "times_ms", what)
+        if not all(isinstance(t, int) and not isinstance(t, bool) for t in times):
+            raise RecordError(f"{what}: field 'times_ms' should be integer ms")
+        return cls(
+            _integer(doc, "t_ms", what),
+            names,
+            tuple(times),
+            _array(doc, "positions", what, (len(names), len(times), 2)),
+            _number(doc, "radius_m", what, nullable=True),
         )
 
 

@@ -38,12 +38,12 @@ def level_disagreement(log: LoggedRun, asked_mps2: float = ASKED) -> tuple[int, 
     asked for, periods in which the global plan asked for one). The global plan asks when its
     first acceleration is more than ``asked_mps2``; the local layer follows when its mean applied
     acceleration over the period goes the same way by at least half as much."""
-    globals_ = [p for p in log.plans if p["role"] == "global"]
+    globals_ = [p for p in log.plans if p.role == "global"]
     times = log.plant_times_ms
     asked = ignored = 0
     for a, b in itertools.pairwise(globals_):
-        planned = np.asarray(a["inputs"], dtype=float)[:, 0, 0]
-        inside = (times >= a["t_ms"]) & (times < b["t_ms"])
+        planned = a.inputs[:, 0, 0]
+        inside = (times >= a.t_ms) & (times < b.t_ms)
         applied = np.nanmean(log.inputs[inside, :, 0], axis=0)
         for p, q in zip(planned, applied, strict=True):
             if abs(p) > asked_mps2:
@@ -56,9 +56,9 @@ def setpoints_in_force(log: LoggedRun) -> dict[tuple[int, int], list[float]]:
     """Every setpoint position (m) by (aircraft index, time ms), as last updated: setpoints are
     published ahead of their time, and the latest update is the one the local layer flies to."""
     in_force: dict[tuple[int, int], list[float]] = {}
-    for doc in log.setpoints:
-        for j, positions in enumerate(doc["positions"]):
-            for k, t_ms in enumerate(doc["times_ms"]):
+    for update in log.setpoints:
+        for j, positions in enumerate(update.positions.tolist()):
+            for k, t_ms in enumerate(update.times_ms):
                 in_force[j, t_ms] = positions[k]
     return in_force
 

@@ -78,12 +78,12 @@ def test_feedback_with_a_wider_local_bound_makes_the_levels_disagree(
     # the cause: the local layer flies above the global bound, and feeds that state back
     top = spec.global_layer.speed.high
     assert float(np.nanmax(result.path.states[:, 0, 2])) > top + 10.0
-    starts = [doc["states"][0][0][2] for doc in logged.plans if doc["role"] == "global"]
+    starts = [plan.states[0, 0, 2] for plan in logged.plans if plan.role == "global"]
     assert max(starts) > top + 10.0
     # the effect: the global plan asks to slow down in (nearly) every period, and the local
     # layer does not follow in most of them ...
     ignored, asked = level_disagreement(logged, ACCEL_THRESHOLD)
-    periods = len([doc for doc in logged.plans if doc["role"] == "global"]) - 1
+    periods = len([plan for plan in logged.plans if plan.role == "global"]) - 1
     assert periods >= 8 and asked >= periods - 1
     assert ignored >= asked / 2
     # ... where the same BLC with equal bounds never asks for a speed change at all

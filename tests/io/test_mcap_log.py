@@ -206,24 +206,24 @@ def test_round_trip_of_every_topic(tmp_path: Path, scenario: Scenario) -> None:
     np.testing.assert_array_equal(run.inputs, np.stack([plant_u, plant_u * 2]))
 
     (plan,) = run.plans
-    assert {k: plan[k] for k in ("t_ms", "layer", "role", "names", "period_ms")} == {
-        "t_ms": 0,
-        "layer": "rough",
-        "role": "global",
-        "names": NAMES,
-        "period_ms": 30_000,
-    }
-    np.testing.assert_array_equal(np.array(plan["states"]), plan_x)  # NaN where NaN was
-    np.testing.assert_array_equal(np.array(plan["inputs"]), plan_u)
+    assert (plan.t_ms, plan.layer, plan.role, plan.names, plan.period_ms) == (
+        0,
+        "rough",
+        "global",
+        tuple(NAMES),
+        30_000,
+    )
+    np.testing.assert_array_equal(plan.states, plan_x)  # NaN where NaN was
+    np.testing.assert_array_equal(plan.inputs, plan_u)
 
     (sp,) = run.setpoints
-    assert (sp["t_ms"], sp["names"], sp["times_ms"], sp["radius_m"]) == (
+    assert (sp.t_ms, sp.names, sp.times_ms, sp.radius_m) == (
         0,
-        NAMES,
-        [30_000, 60_000],
+        tuple(NAMES),
+        (30_000, 60_000),
         2000.0,
     )
-    np.testing.assert_array_equal(np.array(sp["positions"]), sp_pos)
+    np.testing.assert_array_equal(sp.positions, sp_pos)
 
     (solve,) = run.solves
     assert math.isnan(solve.objective)  # inf was written as null

@@ -6,6 +6,7 @@ import json
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 
 from atcctl.model.records import (
@@ -15,10 +16,12 @@ from atcctl.model.records import (
     Intrusion,
     LayerCompute,
     LayerInfo,
+    Plan,
     RecordError,
     ResultDocument,
     RunMetrics,
     SeparationLoss,
+    SetpointUpdate,
     SolveStats,
     add_reductions,
 )
@@ -142,6 +145,12 @@ def test_the_result_document_keeps_the_json_shape() -> None:
         metrics(2.0, interrupted=True),
         Event(5000, "arrival", {"aircraft": "AC1"}),
         solve("fine", "local", 0.25, 3, elastic=True),
+        Plan(
+            0, "rough", "global", 30_000, ("A", "B"), np.full((2, 3, 4), np.nan), np.ones((2, 2, 2))
+        ),
+        SetpointUpdate(
+            30_000, ("A",), (60_000, 90_000), np.array([[[1.0, 2.0], [np.nan, 4.0]]]), 2e3
+        ),
     ],
 )
 def test_each_record_reads_back_what_it_wrote(record: Any) -> None:
@@ -165,6 +174,19 @@ def test_each_record_reads_back_what_it_wrote(record: Any) -> None:
         ),
         (Event, {"t_ms": 0, "kind": "arrival", "data": []}, "field 'data' should be an object"),
         (RunMetrics, {"simulated_s": True}, "field 'simulated_s' should be a number, found True"),
+        (
+            Plan,
+            {
+                "t_ms": 0,
+                "layer": "r",
+                "role": "global",
+                "period_ms": 1,
+                "names": ["A"],
+                "states": [[[0, 0, 0]]],
+                "inputs": [],
+            },
+            r"field 'states' should be numbers of shape \(1, \*, 4\)",
+        ),
         (
             SeparationLoss,
             {"pair": ["A"], "start_s": 0, "end_s": 1, "min_m": 2},

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
 
 from atcctl.io.mcap_log import LoggedRun
+from atcctl.model.records import Plan, SetpointUpdate
 from atcctl.report.measures import (
     bow,
     farthest_from_setpoints,
@@ -24,8 +24,8 @@ STEP_MS = 10_000
 def logged(
     xy: list[tuple[float, float]],
     inputs: list[tuple[float, float]] | None = None,
-    plans: list[dict[str, Any]] | None = None,
-    setpoints: list[dict[str, Any]] | None = None,
+    plans: list[Plan] | None = None,
+    setpoints: list[SetpointUpdate] | None = None,
 ) -> LoggedRun:
     """One aircraft at positions ``xy`` (m), one every 10 s, with these inputs (α, β)."""
     n = len(xy)
@@ -40,11 +40,16 @@ def logged(
     )  # fmt: skip
 
 
+def update(times_ms: list[int], positions: list[list[float]]) -> SetpointUpdate:
+    """One aircraft's setpoints at these times."""
+    return SetpointUpdate(0, ("AC1",), tuple(times_ms), np.array([positions]), 2000.0)
+
+
 def test_bow_of_an_arc_is_its_sagitta_and_the_setpoints_offset() -> None:
     # a 10 km arc of a 100 km circle: its sagitta from the chord is R(1 − cos(θ/2))
     radius, angles = 100e3, np.linspace(-0.05, 0.05, 11)
     xy = [(radius * math.sin(a), radius * math.cos(a) - radius) for a in angles]
-    setpoints = [{"times_ms": [20_000, 50_000], "positions": [[[0.0, 300.0], [0.0, -50.0]]]}]
+    setpoints = [update([20_000, 50_000], [[0.0, 300.0], [0.0, -50.0]])]
     path_bow, asked = bow(logged(xy, setpoints=setpoints), 0, 100_000)
     assert path_bow == pytest.approx(radius * (1 - math.cos(0.05)), rel=1e-9)
     # the chord lies at y = R(cos 0.05 − 1); the setpoint at y = 300 m is furthest from it
@@ -58,8 +63,8 @@ def test_bow_of_an_arc_is_its_sagitta_and_the_setpoints_offset() -> None:
 def test_the_latest_setpoint_update_is_the_one_in_force() -> None:
     straight = [(1000.0 * k, 0.0) for k in range(5)]
     setpoints = [
-        {"times_ms": [20_000], "positions": [[[2000.0, 900.0]]]},
-        {"times_ms": [20_000], "positions": [[[2000.0, 40.0]]]},  # a later update, same time
+        update([20_000], [[2000.0, 900.0]]),
+        update([20_000], [[2000.0, 40.0]]),  # a later update, same time
     ]
     run = logged(straight, setpoints=setpoints)
     assert farthest_from_setpoints(run) == pytest.approx(40.0)
@@ -68,8 +73,10 @@ def test_the_latest_setpoint_update_is_the_one_in_force() -> None:
         farthest_from_setpoints(logged(straight))
 
 
-def plan(t_ms: int, accel: float) -> dict[str, Any]:
-    return {"role": "global", "t_ms": t_ms, "inputs": [[[accel, 0.0]]]}
+def plan(t_ms: int, accel: float) -> Plan:
+    return Plan(
+        t_ms, "rough", "global", 20_000, ("AC1",), np.zeros((1, 2, 4)), np.array([[[accel, 0.0]]])
+    )
 
 
 def test_level_disagreement_counts_the_periods_the_local_layer_did_not_follow() -> None:

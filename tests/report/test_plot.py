@@ -220,7 +220,7 @@ def test_many_setpoint_updates_are_thinned(runs: dict[str, LoggedRun], tmp_path:
     k = -(-len(many.setpoints) // plot.MAX_SETPOINT_UPDATES)
     assert f"setpoint circles (every {k}th update)" in legend(fig)
     (circles,) = [c for c in fig.axes[0].collections if c.get_gid() == "setpoints:0:AC1"]
-    points = len(many.setpoints[0]["times_ms"])
+    points = len(many.setpoints[0].times_ms)
     assert len(circles.get_paths()) == len(many.setpoints[::k]) * points
 
 
@@ -401,11 +401,11 @@ def test_controls_overlay_the_global_plans_first_inputs(
     ]
     assert len(gids(fig, "global-input:turn:")) == 2
     # the dotted steps are the logged plans' first turn rates, from each solve to the next
-    plans = [p for p in blc.plans if p["role"] == "global"]
+    plans = [p for p in blc.plans if p.role == "global"]
     (line,) = [a for a in fig.axes[3].get_lines() if a.get_gid() == "global-input:turn:0:AC1"]
     x, y = (np.asarray(v, dtype=float) for v in line.get_data())
     assert len(x) == len(plans) + 1
-    np.testing.assert_allclose(y[:-1], [np.degrees(p["inputs"][0][0][1]) for p in plans])
+    np.testing.assert_allclose(y[:-1], [np.degrees(p.inputs[0, 0, 1]) for p in plans])
     assert "blc · AC1 · global plan" in legend(fig)
     assert "global plans' first inputs" in fig.get_suptitle()
     single = plot.controls([sl_ac], tmp_path / "s.png")

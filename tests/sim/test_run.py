@@ -113,8 +113,8 @@ def test_the_log_gives_back_the_run_s_metrics(
     assert logged.solves == result.solves  # the compute times are the logged numbers too
     if name == "blc":  # setpoints every c_s = c_r = 30 s, the next count + 1 = 3 after now
         assert logged.setpoints
-        for doc in logged.setpoints:
-            assert doc["times_ms"] == [(doc["t_ms"] // 30_000 + n) * 30_000 for n in (1, 2, 3)]
+        for update in logged.setpoints:
+            assert update.times_ms == tuple((update.t_ms // 30_000 + n) * 30_000 for n in (1, 2, 3))
     # the whole metrics document, exactly: rebuilt from the log alone, and as logged
     compiled = compile_source(logged.source, logged.path)
     assert compiled.scenario is not None

@@ -1,10 +1,10 @@
 """What the pictures read from a run log, and nothing else: one small function per thing read.
 
-A :class:`~atcctl.io.mcap_log.LoggedRun` keeps its scenario (``model``), its layers, plans,
-setpoints and solves as JSON documents; every figure module asks this one for them, as plain
-values, so the documents' keys are spelt here only. The plant's arrays (``names``,
-``plant_times_ms``, ``states``, ``inputs``) are numpy already and are read where they are
-drawn. What the documents hold is described in docs/LOG.md.
+A :class:`~atcctl.io.mcap_log.LoggedRun` keeps its scenario as a JSON document (``model``)
+and its layers, plans, setpoints and solves as typed records; every figure module asks this one
+for them, as the plain values it draws, so what is read is in one place. The plant's arrays
+(``names``, ``plant_times_ms``, ``states``, ``inputs``) are read where they are drawn. What
+the documents hold is described in docs/LOG.md.
 
 numpy only: importing this does not import matplotlib.
 """
@@ -129,13 +129,13 @@ def setpoint_updates(r: LoggedRun) -> list[SetpointUpdate]:
     """Every update of the setpoints, in order (none for a single-level log)."""
     return [
         SetpointUpdate(
-            float(doc["radius_m"]),
+            u.radius_m,
             {
                 name: [(float(x), float(y)) for x, y in points]
-                for name, points in zip(doc["names"], doc["positions"], strict=True)
+                for name, points in zip(u.names, u.positions, strict=True)
             },
         )
-        for doc in r.setpoints
+        for u in r.setpoints
     ]
 
 
@@ -144,15 +144,15 @@ def global_plans(r: LoggedRun) -> GlobalPlans:
     log)."""
     by_aircraft: dict[str, AircraftPlans] = {}
     period_ms = 0
-    for doc in r.plans:
-        if doc["role"] != "global":
+    for plan in r.plans:
+        if plan.role != "global":
             continue
-        period_ms = int(doc["period_ms"])
-        for name, states, inputs in zip(doc["names"], doc["states"], doc["inputs"], strict=True):
+        period_ms = plan.period_ms
+        for name, states, inputs in zip(plan.names, plan.states, plan.inputs, strict=True):
             plans = by_aircraft.setdefault(name, AircraftPlans([], [], []))
-            plans.times_ms.append(int(doc["t_ms"]))
-            plans.states.append(np.asarray(states, dtype=np.float64))
-            plans.inputs.append(np.asarray(inputs, dtype=np.float64))
+            plans.times_ms.append(plan.t_ms)
+            plans.states.append(states)
+            plans.inputs.append(inputs)
     return GlobalPlans(period_ms, by_aircraft)
 
 
