@@ -1,16 +1,16 @@
-"""What the command-line modules (atcctl.cli, atcctl.cli_sweep) share: exit codes, consoles and
-the message for a controller the file does not have."""
+"""What the command-line modules (atcctl.cli and its cli_* modules) share: exit codes, consoles,
+the one way a command ends with an error (:func:`fail`) and the checks of files it will write."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
-from rich.console import Console
 
-from atcctl.diagnostics import did_you_mean
-from atcctl.model.resolve import DERIVABLE
-from atcctl.model.scenario import Scenario
+if TYPE_CHECKING:
+    from rich.console import Console
+
 
 EXIT_OK = 0
 EXIT_ERRORS = 1
@@ -20,28 +20,20 @@ EXIT_INTERRUPTED = 130  # as a shell reports a command ended by SIGINT
 
 def consoles(width: int = 132) -> tuple[Console, Console]:
     """stdout and stderr; in files and pipes stdout is ``width`` wide, so tables stay readable."""
+    from rich.console import Console
+
     out = Console(highlight=False)
     if not out.is_terminal:
         out = Console(highlight=False, width=width)
     return out, Console(stderr=True, highlight=False, soft_wrap=True)
 
 
-def no_such_controller(scenario: Scenario, name: str) -> str:
-    known = [c.name for c in scenario.controllers]
-    lone = len(scenario.bilevel_controllers()) == 1
-    guess = did_you_mean(name, known + (list(DERIVABLE) if lone else []))
-    return (
-        f"the file has no controller '{name}'"
-        + (f"; did you mean '{guess}'?" if guess else "")
-        + f" (defined: {', '.join(known)}"
-        + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
-        + ")"
-    )
-
-
 def fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
-    """Say what went wrong; the exit to raise with its status: ``raise fail(err, "…")``."""
-    err.print(f"[bold red]error[/bold red]: {message}")
+    """Say what went wrong; the exit to raise with its status: ``raise fail(err, "…")``. Every
+    command that ends with an error ends here. The message is text, not rich markup."""
+    from rich.markup import escape
+
+    err.print(f"[bold red]error[/bold red]: {escape(message)}")
     return typer.Exit(code)
 
 

@@ -1,11 +1,12 @@
-"""``atcctl sweep``: part of the command line (registered by atcctl.cli). It prints and chooses
-exit codes like the rest of the CLI."""
+"""``atcctl sweep``: part of the command line (atcctl.cli imports this when the command runs). It
+prints and chooses exit codes like the rest of the CLI; what a grid may hold is checked by
+atcctl.sweep."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -19,37 +20,31 @@ from atcctl.cli_common import (
     consoles,
     ensure_directory,
     fail,
-    no_such_controller,
 )
-from atcctl.diagnostics import did_you_mean, summary_line
+from atcctl.diagnostics import summary_line
 from atcctl.lang.source import read_source
-from atcctl.model.resolve import derive_controller
+from atcctl.model.grid import (
+    REFERENCE,
+    SweepError,
+    SweepResult,
+    check_names,
+    grid,
+    parse_axes,
+)
+from atcctl.model.resolve import derive_controller, no_such_controller
 from atcctl.report.render import render
-from atcctl.sweep import REFERENCE, Axis, SweepError, SweepResult, grid, parse_axis, sweep
+from atcctl.sweep import sweep
 
 
-def sweep_command(
-    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to sweep.")],
-    controller: Annotated[str, typer.Option("--controller", "-c", help="The controller to run.")],
-    settings: Annotated[
-        list[str],
-        typer.Option(
-            "--set",
-            help="NAME.KEY=V1,V2,… (repeatable; the grid is every combination). A bare number "
-            "for a quantity is SI: s, m, m/s, m/s2, rad, rad/s; or write the unit: 60s, 5km.",
-        ),
-    ],
-    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Points run at once.")] = 2,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Directory for the logs.")] = Path(
-        "runs"
-    ),
-    as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
-    plots: Annotated[
-        Path | None, typer.Option("--plots", help="Write the sweep's plot into this directory.")
-    ] = None,
+def sweep_grid(
+    file: Path,
+    controller: str,
+    settings: list[str],
+    jobs: int,
+    out: Path,
+    as_json: bool,
+    plots: Path | None,
 ) -> None:
-    """Run one controller over a grid of settings, each point in its own process, and tabulate
-    every point's metrics and compute against SL-AC's (eq. 29)."""
     stdout, err = consoles(width=160)  # a sweep's table has a column per layer
     try:
         source, problems = read_source(file)
@@ -58,16 +53,9 @@ def sweep_command(
     if source is None:
         raise fail(err, problems[0].message, EXIT_ERRORS)
     try:
-        axes = [parse_axis(s) for s in settings]
+        axes = parse_axes(settings)
     except SweepError as e:
         raise fail(err, str(e)) from None
-    labels = [a.label for a in axes]
-    if len(set(labels)) < len(labels):
-        twice = next(label for label in labels if labels.count(label) > 1)
-        raise fail(err, f"--set {twice} is given twice; give its values once, comma-separated")
-    for axis in axes:
-        if len(set(axis.values)) < len(axis.values):
-            raise fail(err, f"--set {axis.label} repeats a value: {', '.join(axis.values)}")
     if jobs < 1:
         raise fail(err, f"--jobs must be at least 1, found {jobs}")
     base = check_source(source, str(file))
@@ -77,16 +65,10 @@ def sweep_command(
         raise fail(
             err, f"{file}: {summary_line(list(base.diagnostics))}; fix it first", EXIT_ERRORS
         )
-    names = {b.name for b in base.scenario.layers} | {c.name for c in base.scenario.controllers}
-    names |= {a.name for a in base.scenario.aircraft} | {f.name for f in base.scenario.forbidden}
-    for axis in axes:
-        if axis.name not in names:
-            guess = did_you_mean(axis.name, names)
-            raise fail(
-                err,
-                f"--set {axis.label}: the file has no block named '{axis.name}'"
-                + (f"; did you mean '{guess}'?" if guess else ""),
-            )
+    try:
+        check_names(axes, base.scenario)
+    except SweepError as e:
+        raise fail(err, str(e)) from None
     if derive_controller(base.scenario, controller) is None:
         raise fail(err, no_such_controller(base.scenario, controller))
     # Every point is checked before any runs: a bad value is reported at once, with its place.
@@ -233,4 +215,4 @@ def _table(result: SweepResult, title: str) -> Table:
     return table
 
 
-__all__ = ["Axis", "sweep_command"]
+__all__ = ["sweep_grid"]

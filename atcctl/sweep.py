@@ -10,13 +10,12 @@ the grid can run in parallel; results come back in grid order whatever order the
 
 from __future__ import annotations
 
-import itertools
 import multiprocessing
 import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from pathlib import Path
@@ -24,79 +23,10 @@ from types import FrameType
 from typing import Any, cast
 
 from atcctl.check import check_source
-from atcctl.lang.compile import Override
+from atcctl.model.grid import REFERENCE, Axis, Point, PointResult, SweepResult, grid
 from atcctl.model.records import ResultDocument, reduction_against
 from atcctl.model.resolve import derive_controller
 from atcctl.sim.run import on_sigint, run
-
-REFERENCE = "sl-ac"
-
-
-class SweepError(Exception):
-    """A --set that cannot be used; the message says which and why."""
-
-
-@dataclass(frozen=True)
-class Axis:
-    name: str  # the block: a layer, controller, aircraft or forbidden area
-    keys: tuple[str, ...]  # the setting's path in it
-    values: tuple[str, ...]
-
-    @property
-    def label(self) -> str:
-        return f"{self.name}.{'.'.join(self.keys)}"
-
-
-def split_values(text: str) -> list[str]:
-    """``60,90,120`` → three values; commas inside parentheses belong to a vector."""
-    values, depth, current = [], 0, ""
-    for char in text:
-        if char == "," and depth == 0:
-            values.append(current.strip())
-            current = ""
-            continue
-        depth += {"(": 1, ")": -1}.get(char, 0)
-        current += char
-    values.append(current.strip())
-    return [v for v in values if v]
-
-
-def parse_axis(text: str) -> Axis:
-    target, sep, values = text.partition("=")
-    parts = target.strip().split(".")
-    if not sep or len(parts) < 2 or not all(parts) or not split_values(values):
-        raise SweepError(
-            f"--set {text!r}: expected NAME.KEY=V1,V2,… (e.g. rough.period=60,120 or "
-            "blc.setpoints.radius=5km,10km)"
-        )
-    return Axis(parts[0], tuple(parts[1:]), tuple(split_values(values)))
-
-
-@dataclass(frozen=True)
-class Point:
-    index: int
-    settings: tuple[tuple[str, str], ...]  # (axis label, value)
-    overrides: tuple[Override, ...]
-
-
-def grid(axes: Sequence[Axis]) -> list[Point]:
-    points = []
-    for index, combo in enumerate(itertools.product(*(a.values for a in axes))):
-        points.append(
-            Point(
-                index,
-                tuple((a.label, v) for a, v in zip(axes, combo, strict=True)),
-                tuple(Override(a.name, a.keys, v) for a, v in zip(axes, combo, strict=True)),
-            )
-        )
-    return points
-
-
-@dataclass(frozen=True)
-class PointResult:
-    point: Point
-    result: ResultDocument | None  # None when the point failed
-    errors: list[str] = field(default_factory=list)  # why it failed
 
 
 def run_point(
@@ -115,20 +45,10 @@ def run_point(
         report.scenario,
         spec,
         log,
-        overrides=[
-            {"name": o.name, "keys": list(o.keys), "value": o.value} for o in point.overrides
-        ],
+        overrides=point.overrides,
     )
     doc = ResultDocument(spec.name, spec.derived_from, str(log) if log else None, outcome.metrics)
     return PointResult(point, doc, [])
-
-
-@dataclass(frozen=True)
-class SweepResult:
-    axes: list[Axis]
-    points: list[PointResult]  # in grid order; an interrupted sweep lists those that ran
-    references: dict[str, PointResult]  # by SL-AC configuration
-    interrupted: bool = False
 
 
 def _reference_key(source: str, path: str, point: Point) -> str | None:

@@ -29,6 +29,7 @@ import numpy as np
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lint.common import intrusion_bound
+from atcctl.model.grid import parse_axis
 from atcctl.model.records import ResultDocument, add_reductions
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import BiLevel, Scenario
@@ -43,7 +44,7 @@ from atcctl.report.measures import (
 )
 from atcctl.report.sweep_plot import sweep_plot
 from atcctl.sim.run import run
-from atcctl.sweep import parse_axis, sweep
+from atcctl.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

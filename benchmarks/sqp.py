@@ -49,8 +49,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.control import sqp
+from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import LENGTH_SCALE, SPEED_SCALE, STATE_SCALE, Ocp, QpBuilder
-from atcctl.control.qp import DEFAULT_BACKEND, installed_backends
+from atcctl.control.qp import installed_backends
 from atcctl.model import dynamics
 from atcctl.model.scenario import Discretization, SqpMode, Weights
 

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from atcctl.cli import app
@@ -100,3 +103,28 @@ def test_output_of_a_garbage_file_is_capped(tmp_path: Path) -> None:
     assert result.output.count("error[E003]") == 100
     assert "4900 more diagnostics not shown" in result.output
     assert len(result.output) < 200_000
+
+
+def modules_after(*args: str) -> set[str]:
+    """The top-level packages loaded by ``atcctl ARGS`` in a fresh interpreter."""
+    code = (
+        "import sys\n"
+        f"sys.argv = ['atcctl', *{list(args)!r}]\n"
+        "from atcctl.cli import main\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
+        "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return set(done.stdout.split("\n")[-2].split())
+
+
+HEAVY = {"numpy", "scipy", "qpsolvers", "piqp", "clarabel", "matplotlib", "mcap"}
+
+
+@pytest.mark.parametrize(
+    "args", [("--help",), ("lint", str(EXAMPLES / "head_on.atc")), ("lint", "--explain", "W230")]
+)
+def test_help_and_lint_load_neither_numpy_nor_the_solver(args: tuple[str, ...]) -> None:
+    loaded = modules_after(*args)
+    assert "atcctl" in loaded and "typer" in loaded
+    assert not loaded & HEAVY, loaded & HEAVY

@@ -11,16 +11,9 @@ from typer.testing import CliRunner
 
 from atcctl.cli import app
 from atcctl.lang.compile import Override, compile_source
+from atcctl.model.grid import Point, PointResult, SweepError, grid, parse_axis, split_values
 from atcctl.model.scenario import BiLevel
-from atcctl.sweep import (
-    Point,
-    PointResult,
-    SweepError,
-    grid,
-    parse_axis,
-    split_values,
-    sweep,
-)
+from atcctl.sweep import sweep
 from tests.conftest import EXAMPLES, made_up_result
 
 SCENARIO4 = (EXAMPLES / "scenario4_compute.atc").read_text()

@@ -14,8 +14,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
-from atcctl.control.qp import DEFAULT_BACKEND
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas

@@ -1,21 +1,21 @@
-"""The QP backends, through qpsolvers: one small registry instead of a stub per solver.
+"""Solving a QP through qpsolvers, with a backend of the registry in atcctl/control/backends.py.
 
-Each backend has its qpsolvers name, the settings that make it accurate enough for SQP, and
-whether it takes box bounds natively. Clarabel does not: qpsolvers turns every bound, infinite
-ones too, into a constraint row, so for it only the finite bounds become rows here.
+Clarabel takes no box bounds natively: qpsolvers turns every bound, infinite ones too, into a
+constraint row, so for it only the finite bounds become rows here.
 """
 
 from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 import qpsolvers
 import scipy.sparse as sp
 from numpy.typing import NDArray
+
+from atcctl.control.backends import BACKENDS, Backend
 
 Array = NDArray[np.float64]
 
@@ -24,50 +24,8 @@ class QpBackendError(Exception):
     """A QP backend that cannot be used; the message names the cause and the fix."""
 
 
-@dataclass(frozen=True)
-class Backend:
-    name: str
-    native_bounds: bool
-    settings: dict[str, Any] = field(default_factory=dict)
-
-
-BACKENDS: dict[str, Backend] = {
-    b.name: b
-    for b in (
-        Backend("piqp", True, {"eps_abs": 1e-9, "eps_rel": 1e-10, "backend": "sparse"}),
-        # faer, Clarabel's default linear solver, was 6x slower than qdldl on our QPs.
-        Backend(
-            "clarabel",
-            False,
-            {
-                "direct_solve_method": "qdldl",
-                "tol_gap_abs": 1e-9,
-                "tol_gap_rel": 1e-9,
-                "tol_feas": 1e-9,
-            },
-        ),
-        Backend(
-            "osqp", True, {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 100_000}
-        ),
-        Backend("proxqp", True, {"eps_abs": 1e-9, "backend": "sparse"}),
-        Backend("highs", True, {}),
-        Backend("daqp", True, {}),
-        Backend("cvxopt", False, {}),
-        Backend("ecos", False, {}),
-        Backend("scs", True, {"eps_abs": 1e-9, "eps_rel": 1e-9}),
-        Backend("quadprog", False, {}),
-        Backend("qpalm", True, {}),
-        Backend("gurobi", True, {}),
-        Backend("mosek", True, {}),
-    )
-}
-
-# Measured in benchmarks/sqp.py (see the issue note): piqp was faster at equal accuracy.
-DEFAULT_BACKEND = "piqp"
-FALLBACK_BACKEND = "clarabel"
-
-
 def installed_backends() -> list[str]:
+    """The backends qpsolvers could import here (it imports each to know)."""
     return list(qpsolvers.available_solvers)
 
 

@@ -22,8 +22,9 @@ from enum import StrEnum
 
 import numpy as np
 
+from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
 from atcctl.control.ocp import STATE_SCALE, Array, Ocp, QpBuilder
-from atcctl.control.qp import DEFAULT_BACKEND, FALLBACK_BACKEND, Qp, QpResult, solve_qp
+from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
 ELASTIC_PENALTY = 1e4  # per km (or 10 m/s) of violation, in the scaled cost (order one)

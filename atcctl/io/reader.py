@@ -29,6 +29,7 @@ from atcctl.io.format import (
     TOPIC_SOLVE,
     LogError,
 )
+from atcctl.model.overrides import Override
 from atcctl.model.records import (
     Event,
     LayerInfo,
@@ -51,7 +52,7 @@ class LoggedRun:
 
     source: str
     path: str
-    overrides: list[dict[str, Any]]  # settings given outside the file (a sweep's --set)
+    overrides: tuple[Override, ...]  # settings given outside the file (a sweep's --set)
     controller: str
     derived_from: str | None
     layers: tuple[LayerInfo, ...]
@@ -188,6 +189,7 @@ def read_log(path: Path) -> LoggedRun:
     times, states, inputs = _plant_arrays(collected.plant, names)
     try:
         layers = tuple(LayerInfo.from_json(x) for x in run.get("layers", []))
+        overrides = tuple(Override.from_json(x) for x in run.get("overrides", []))
         plans = [Plan.from_json(doc) for doc in collected.plans]
         setpoints = [SetpointUpdate.from_json(doc) for doc in collected.setpoints]
         solves = [SolveStats.from_json(doc) for doc in collected.solves]
@@ -198,7 +200,7 @@ def read_log(path: Path) -> LoggedRun:
     return LoggedRun(
         source=str(run.get("source", "")),
         path=str(run.get("path", "")),
-        overrides=list(run.get("overrides", [])),
+        overrides=overrides,
         controller=str(run.get("controller", "")),
         derived_from=run.get("derived_from"),
         layers=layers,

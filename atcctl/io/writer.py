@@ -36,6 +36,7 @@ from atcctl.io.format import (
 from atcctl.io.jsonenc import encode, json_array, json_text, jsonable, scenario_to_json
 from atcctl.io.scene import PALETTE, Scene
 from atcctl.io.schemas import topic_schema
+from atcctl.model.overrides import Override
 from atcctl.model.records import (
     EventKind,
     LayerInfo,
@@ -75,10 +76,10 @@ class LogWriter:
         controller: str,
         derived_from: str | None,
         layers: Sequence[LayerInfo],
-        overrides: Sequence[Mapping[str, Any]] = (),
+        overrides: Sequence[Override] = (),
     ) -> None:
-        """``overrides``: settings given outside the file (a sweep's ``--set``), as
-        ``{"name", "keys", "value"}``; `report` applies them again to the logged source."""
+        """``overrides``: settings given outside the file (a sweep's ``--set``); `report`
+        applies them again to the logged source."""
         self._file: IO[bytes] = open(path, "wb")  # noqa: SIM115 - closed by close()
         self._closed = False
         self._last_ms = 0
@@ -98,7 +99,7 @@ class LogWriter:
         controller: str,
         derived_from: str | None,
         layers: Sequence[LayerInfo],
-        overrides: Sequence[Mapping[str, Any]],
+        overrides: Sequence[Override],
     ) -> None:
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         self._writer.start(library=f"atcctl/{__version__} {LIBRARY_IDENTIFIER}")
@@ -123,14 +124,7 @@ class LogWriter:
                 "layers": [layer.to_json() for layer in layers],
                 "path": scenario.path,
                 "source": scenario.source,
-                "overrides": [
-                    {
-                        "name": str(o["name"]),
-                        "keys": [str(k) for k in o["keys"]],
-                        "value": str(o["value"]),
-                    }
-                    for o in overrides
-                ],
+                "overrides": [o.to_json() for o in overrides],
                 "model": scenario_to_json(scenario),
             },
         )

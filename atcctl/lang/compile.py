@@ -21,10 +21,10 @@ from atcctl.diagnostics import Diagnostic, Span, did_you_mean, sort_key
 from atcctl.lang import ast
 from atcctl.lang.blocks import aircraft, forbidden, layers, scenario_settings
 from atcctl.lang.controllers import controller
-from atcctl.lang.overrides import Override
 from atcctl.lang.parser import ParseResult, parse
 from atcctl.lang.schema import BLOCK_EXAMPLES, BLOCK_KINDS
 from atcctl.lang.settings import Collector
+from atcctl.model.overrides import Override
 from atcctl.model.scenario import Scenario
 
 

@@ -12,22 +12,8 @@ from atcctl.diagnostics import Diagnostic, Span
 from atcctl.lang import ast
 from atcctl.lang.parser import parse
 from atcctl.lang.schema import setting_of
+from atcctl.model.overrides import Override
 from atcctl.units import SI_UNIT, Dimension
-
-
-@dataclass(frozen=True)
-class Override:
-    """A setting given outside the file (``atcctl sweep --set rough.period=60``): ``keys`` is
-    the path inside block ``name`` (``("period",)``, ``("setpoints", "radius")``), ``value`` the
-    value as it would be written in the file. A bare number for a quantity is in SI units."""
-
-    name: str
-    keys: tuple[str, ...]
-    value: str
-
-    @property
-    def label(self) -> str:
-        return f"--set {self.name}.{'.'.join(self.keys)}={self.value}"
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,10 @@ from dataclasses import dataclass, field
 
 from atcctl.diagnostics import Diagnostic, Severity, Span, did_you_mean
 from atcctl.lang import ast
-from atcctl.lang.overrides import Override, parse_override
+from atcctl.lang.overrides import parse_override
 from atcctl.lang.schema import BLOCK_KINDS, SCHEMAS, ValueKind, required_keys
 from atcctl.lang.values import Nested, Raw, Values
+from atcctl.model.overrides import Override
 
 
 @dataclass

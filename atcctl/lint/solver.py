@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from atcctl.control.qp import installed_backends
+from atcctl.control.backends import backends_present
 from atcctl.diagnostics import CodeInfo, Diagnostic, Severity, did_you_mean
 from atcctl.lint.rule import Rule, diagnostic
 from atcctl.model.scenario import Scenario
@@ -24,7 +24,7 @@ UNKNOWN_BACKEND = CodeInfo(
 
 
 def check_backends(scenario: Scenario) -> Iterator[Diagnostic]:
-    installed = installed_backends()
+    installed = backends_present()
     for layer in scenario.layers:
         name = layer.sqp.qp
         if name is None or name in installed:

@@ -18,6 +18,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from atcctl.model.overrides import RecordError
+
 __all__ = [
     "AircraftMetrics",
     "Compute",
@@ -39,10 +41,6 @@ __all__ = [
 
 Json = dict[str, Any]
 FloatArray = NDArray[np.float64]
-
-
-class RecordError(ValueError):
-    """A JSON document that is not the record it should be; the message names the field."""
 
 
 class EventKind(StrEnum):

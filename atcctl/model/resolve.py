@@ -1,15 +1,16 @@
 """How a controller uses a layer: role defaults (horizon, separation) and derived controllers.
 
-LANGUAGE.md: a local layer without a horizon gets the smallest N_p that reaches the last setpoint
-(eq. 13); separation defaults to on for a global or single-level layer with more than one aircraft
-and off for a local one. `compare` may derive sl-rc, sl-dc and sl-ac from the file's only bi-level
-controller (eq. 27 for sl-ac).
+docs/language.md ("Role defaults", "Derived controllers"): a local layer without a horizon gets
+the smallest N_p that reaches the last setpoint (eq. 13); separation defaults to on for a global
+or single-level layer with more than one aircraft and off for a local one. `compare` may derive
+sl-rc, sl-dc and sl-ac from the file's only bi-level controller (eq. 27 for sl-ac).
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
 
+from atcctl.diagnostics import did_you_mean
 from atcctl.model.scenario import Controller, Layer, LayerDef, Role, Scenario, SingleLevel
 
 DERIVABLE = ("blc", "sl-ac", "sl-rc", "sl-dc")
@@ -95,3 +96,39 @@ def derive_controller(scenario: Scenario, name: str) -> Controller | None:
         )
         layer = resolve_layer(accurate, Role.SINGLE, n_aircraft)
     return SingleLevel(name=name, layer=layer, derived_from=blc.name, span=blc.span)
+
+
+class NoSuchController(ValueError):
+    """A controller name the scenario neither defines nor can derive; the message says which
+    it has."""
+
+
+def no_such_controller(scenario: Scenario, name: str) -> str:
+    """Why ``name`` is not a controller of ``scenario``, with the names it has."""
+    known = [c.name for c in scenario.controllers]
+    lone = len(scenario.bilevel_controllers()) == 1
+    guess = did_you_mean(name, known + (list(DERIVABLE) if lone else []))
+    return (
+        f"the file has no controller '{name}'"
+        + (f"; did you mean '{guess}'?" if guess else "")
+        + f" (defined: {', '.join(known)}"
+        + (f"; derivable: {', '.join(DERIVABLE)}" if lone else "")
+        + ")"
+    )
+
+
+def choose_controller(scenario: Scenario, name: str | None) -> Controller:
+    """The controller ``name`` (defined or derived), or with no name the scenario's default
+    (``blc``, else its only one); raises :class:`NoSuchController` saying what to choose."""
+    if name is None:
+        found = scenario.default_controller()
+        if found is None:
+            raise NoSuchController(
+                "the file defines several controllers and none is called 'blc'; choose one "
+                "with --controller: " + ", ".join(c.name for c in scenario.controllers)
+            )
+        return found
+    spec = derive_controller(scenario, name)
+    if spec is None:
+        raise NoSuchController(no_such_controller(scenario, name))
+    return spec

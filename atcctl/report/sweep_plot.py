@@ -11,8 +11,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from atcctl.lang.schema import BLOCK_KINDS, setting_of
+from atcctl.model.grid import Axis, Point, SweepResult
 from atcctl.model.records import ResultDocument
-from atcctl.sweep import Axis, Point, SweepResult
 from atcctl.units import SI_UNIT
 
 

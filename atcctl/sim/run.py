@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,7 @@ from atcctl.control.controllers import (
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
+from atcctl.model.overrides import Override
 from atcctl.model.records import EventKind, LayerInfo, RunMetrics, SolveStats
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.metrics import PlantPath, run_metrics
@@ -192,7 +193,7 @@ def run(
     spec: Controller,
     log_path: Path | None = None,
     progress: Callable[[Progress], None] | None = None,
-    overrides: Sequence[Mapping[str, Any]] = (),
+    overrides: Sequence[Override] = (),
 ) -> RunResult:
     """Run ``spec`` on ``scenario``; ``overrides`` (the settings a sweep gave outside the file)
     are recorded in the log so that `report` rebuilds the same scenario."""

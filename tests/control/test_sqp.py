@@ -15,15 +15,9 @@ import numpy as np
 import pytest
 
 from atcctl.control import sqp
+from atcctl.control.backends import BACKENDS, DEFAULT_BACKEND, FALLBACK_BACKEND, backends_present
 from atcctl.control.ocp import Ocp, terminal_steps_for
-from atcctl.control.qp import (
-    BACKENDS,
-    DEFAULT_BACKEND,
-    FALLBACK_BACKEND,
-    QpBackendError,
-    check_backend,
-    installed_backends,
-)
+from atcctl.control.qp import QpBackendError, check_backend, installed_backends
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift
 from atcctl.model import dynamics
 from atcctl.model.scenario import Discretization, SqpMode, Weights
@@ -662,6 +656,11 @@ def test_unknown_backend_raises_an_error_listing_the_installed_ones() -> None:
         assert name in message
     with pytest.raises(QpBackendError):
         check_backend("no-such-qp")
+
+
+def test_the_backends_found_without_importing_them_are_those_qpsolvers_imports() -> None:
+    """Lint's list (found by module, no import) is qpsolvers' list (found by importing)."""
+    assert backends_present() == sorted(installed_backends())
 
 
 def test_known_but_missing_backend_says_how_to_install_it() -> None:

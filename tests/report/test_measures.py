@@ -33,7 +33,7 @@ def logged(
     states[:, 0, :2] = xy
     applied = np.zeros((n, 1, 2)) if inputs is None else np.array(inputs, dtype=float)[:, None]
     return LoggedRun(
-        source="", path="t.atc", overrides=[], controller="blc", derived_from=None, layers=(),
+        source="", path="t.atc", overrides=(), controller="blc", derived_from=None, layers=(),
         model={}, plant_times_ms=np.arange(n) * STEP_MS, names=["AC1"], states=states,
         inputs=applied, plans=plans or [], setpoints=setpoints or [], solves=[], events=[],
         metrics=None, complete=True,

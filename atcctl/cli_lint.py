@@ -1,0 +1,89 @@
+"""``atcctl lint``: check files, render or list their diagnostics, explain a code. Imports only
+the language, the design rules and rich: no numpy, no solver (docs/architecture.md)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from atcctl.check import FileReport, all_codes, check_file
+from atcctl.cli_common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, fail
+from atcctl.diagnostics import did_you_mean, summary_line
+from atcctl.report.render import render
+
+MAX_RENDERED = 100  # diagnostics drawn per file; a garbage file must not print megabytes
+
+
+def _explain(code: str, out: Console, err: Console) -> int:
+    from rich.markdown import Markdown
+
+    codes = all_codes()
+    info = codes.get(code.upper())
+    if info is None:
+        guess = did_you_mean(code.upper(), codes)
+        raise fail(
+            err,
+            f"unknown diagnostic code '{code}'"
+            + (f"; did you mean {guess}?" if guess else "")
+            + "\nknown codes: "
+            + ", ".join(sorted(codes)),
+        )
+    out.print(f"[bold]{info.code}[/bold] ({info.name}, {info.severity}): {info.summary}\n")
+    out.print(Markdown(info.explanation))
+    return EXIT_OK
+
+
+def lint_files(files: list[Path], as_json: bool, explain: str | None) -> None:
+    # soft_wrap: a diagnostic's source line and caret must never be re-wrapped by the terminal width
+    out = Console(highlight=False, soft_wrap=True)
+    err = Console(stderr=True, highlight=False, soft_wrap=True)
+    if explain is not None:
+        raise typer.Exit(_explain(explain, out, err))
+    if not files:
+        raise fail(err, "give one or more .atc files to check (or --explain CODE)")
+    reports: list[FileReport] = []
+    unreadable: list[tuple[str, str]] = []
+    for path in files:
+        try:
+            reports.append(check_file(path))
+        except OSError as e:
+            unreadable.append((str(path), e.strerror or str(e)))
+    for name, why in unreadable:
+        err.print(f"[bold red]error[/bold red]: cannot read '{name}': {why}")
+    if as_json:
+        out.print_json(
+            json.dumps(
+                {
+                    "files": [
+                        {
+                            "path": r.path,
+                            "errors": r.errors,
+                            "warnings": r.warnings,
+                            "diagnostics": [d.to_dict() for d in r.diagnostics],
+                        }
+                        for r in reports
+                    ],
+                    "unreadable": [{"path": p, "reason": why} for p, why in unreadable],
+                    "errors": sum(r.errors for r in reports),
+                    "warnings": sum(r.warnings for r in reports),
+                }
+            )
+        )
+    else:
+        for r in reports:
+            for d in r.diagnostics[:MAX_RENDERED]:
+                out.print(render(d, {r.path: r.source}))
+            if len(r.diagnostics) > MAX_RENDERED:
+                out.print(
+                    f"{r.path}: {len(r.diagnostics) - MAX_RENDERED} more diagnostics not "
+                    "shown (--format json lists them all)\n"
+                )
+        all_diags = [d for r in reports for d in r.diagnostics]
+        checked = f"{len(reports)} file{'s' * (len(reports) != 1)} checked"
+        out.print(f"{checked}: {summary_line(all_diags)}")
+    if unreadable:
+        raise typer.Exit(EXIT_USAGE)
+    raise typer.Exit(EXIT_ERRORS if any(r.errors for r in reports) else EXIT_OK)

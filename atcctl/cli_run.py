@@ -1,0 +1,264 @@
+"""``atcctl run``, ``compare``, ``report`` and ``plot``: run controllers with a progress bar, print
+their summaries, rebuild one from a log, draw logs. Part of the command line (registered by
+atcctl.cli, which imports this only when one of these commands runs)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from atcctl.check import check_file
+from atcctl.cli_common import (
+    EXIT_ERRORS,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    check_file_target,
+    check_picture,
+    consoles,
+    ensure_directory,
+    fail,
+)
+from atcctl.diagnostics import summary_line
+from atcctl.io.mcap_log import LogError, LoggedRun, read_log
+from atcctl.lang.compile import compile_source
+from atcctl.model.records import ResultDocument, add_reductions
+from atcctl.model.resolve import NoSuchController, choose_controller
+from atcctl.model.scenario import Controller, Scenario
+from atcctl.report.render import render
+from atcctl.report.summary import compare_table, run_summary
+from atcctl.sim.replay import metrics_from_log
+from atcctl.sim.run import Progress as RunProgress
+from atcctl.sim.run import RunResult, run
+
+
+def _load(path: Path, err: Console) -> Scenario:
+    """The compiled scenario, or the file's diagnostics and exit 1 (2 when unreadable)."""
+    try:
+        report = check_file(path)
+    except OSError as e:
+        raise fail(err, f"cannot read '{path}': {e.strerror or e}") from None
+    if report.scenario is None:
+        for d in report.diagnostics:
+            err.print(render(d, {report.path: report.source}))
+        raise fail(
+            err,
+            f"{report.path}: {summary_line(list(report.diagnostics))}; fix the errors first "
+            f"(atcctl lint {report.path})",
+            EXIT_ERRORS,
+        )
+    return report.scenario
+
+
+def _controller(scenario: Scenario, name: str | None, err: Console) -> Controller:
+    try:
+        return choose_controller(scenario, name)
+    except NoSuchController as e:
+        raise fail(err, str(e)) from None
+
+
+def _writable(path: Path, err: Console) -> None:
+    """Make sure the log ``path`` can be written before the run starts, not after it."""
+    check_file_target(path, err, f"--out '{path}'", "runs/x.mcap", "the log's directory")
+    try:
+        with path.open("ab"):
+            pass
+    except OSError as e:
+        raise fail(err, f"cannot write the log '{path}': {e.strerror or e}") from None
+
+
+def _run_one(
+    scenario: Scenario, spec: Controller, out: Path | None, err: Console, label: str
+) -> RunResult:
+    end_s = scenario.settings.duration_cap_ms / 1000.0
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    ) as bar:
+        task = bar.add_task(label, total=end_s, info="")
+        last = [0.0]
+
+        def progress(p: RunProgress) -> None:
+            t = p.t_ms / 1000.0
+            if t - last[0] >= end_s / 500 or p.active == 0:
+                last[0] = t
+                bar.update(
+                    task,
+                    completed=t,
+                    info=f"t {t:,.0f}/{end_s:,.0f} s  "
+                    f"{p.solves} solves  worst solve/period {p.worst_margin:.1%}  "
+                    f"{p.active} flying",
+                )
+
+        return run(scenario, spec, out, progress)
+
+
+def _default_log(directory: Path, scenario_path: Path, controller: str) -> Path:
+    return directory / f"{scenario_path.stem}.{controller}.mcap"
+
+
+def _documents(file: str, title: str, results: list[ResultDocument]) -> dict[str, object]:
+    """The ``--json`` document of run, compare and report."""
+    return {"file": file, "scenario": title, "results": [r.to_json() for r in results]}
+
+
+def run_one(file: Path, controller: str | None, out: Path | None, as_json: bool) -> None:
+    stdout, err = consoles()
+    scenario = _load(file, err)
+    spec = _controller(scenario, controller, err)
+    log = out or _default_log(Path("runs"), file, spec.name)
+    _writable(log, err)
+    result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
+    doc = ResultDocument(spec.name, spec.derived_from, str(log), result.metrics)
+    if as_json:
+        stdout.print_json(json.dumps(_documents(str(file), scenario.title, [doc])))
+    else:
+        stdout.print(run_summary(doc, scenario.title or file.name))
+    raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_OK)
+
+
+def compare_runs(
+    file: Path, controllers: str, out: Path, as_json: bool, plots: Path | None
+) -> None:
+    stdout, err = consoles()
+    scenario = _load(file, err)
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    if not names:
+        raise fail(err, "--controllers needs at least one name")
+    specs = [_controller(scenario, n, err) for n in names]
+    if len({spec.name for spec in specs}) < len(specs):
+        raise fail(err, "--controllers names a controller twice; each gets one log")
+    ensure_directory(out, "--out", err)
+    if plots is not None:
+        ensure_directory(plots, "--plots", err)
+        for kind in _compare_kinds(len(scenario.aircraft)):
+            check_picture(plots / f"{file.stem}.{kind}.png", err)
+    results: list[ResultDocument] = []
+    logs: list[Path] = []
+    interrupted = False
+    for spec in specs:
+        log = _default_log(out, file, spec.name)
+        logs.append(log)
+        result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
+        results.append(ResultDocument(spec.name, spec.derived_from, str(log), result.metrics))
+        if result.interrupted:
+            interrupted = True
+            skipped = [s.name for s in specs[len(results) :]]
+            if skipped:
+                err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
+            break
+    results = add_reductions(results)
+    written: list[Path] = []
+    plot_error = None
+    if plots is not None:
+        try:
+            written = _compare_plots(logs, file, len(scenario.aircraft), plots)
+        except OSError as e:  # the results and logs are kept; only the pictures are lost
+            plot_error = f"cannot write the plots in '{plots}': {e.strerror or e}"
+    if as_json:
+        document = _documents(str(file), scenario.title, results)
+        if plots is not None:
+            document["plots"] = [str(p) for p in written]
+        stdout.print_json(json.dumps(document))
+    else:
+        stdout.print(compare_table(results, scenario.title or file.name))
+        for r in results:
+            stdout.print(f"[dim]{r.controller}: {r.log}[/dim]")
+        for p in written:
+            stdout.print(f"plot: {p}")
+    if plot_error is not None:
+        raise fail(err, plot_error)
+    raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
+
+
+def _compare_kinds(n_aircraft: int) -> list[str]:
+    kinds = ["trajectory", "clearance"]
+    if n_aircraft > 1:
+        kinds.append("separation")
+    return [*kinds, "compute"]
+
+
+def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Path) -> list[Path]:
+    """The comparison's plots, all its logs overlaid, as DIR/STEM.KIND.png."""
+    from atcctl.report.plot import plot
+
+    directory.mkdir(parents=True, exist_ok=True)
+    runs = [read_log(log) for log in logs]
+    written = []
+    for kind in _compare_kinds(n_aircraft):
+        target = directory / f"{file.stem}.{kind}.png"
+        plot(kind, runs, target)
+        written.append(target)
+    return written
+
+
+def _read(log: Path, err: Console) -> LoggedRun:
+    """A run log, or the reason it cannot be one and the exit status (2 unreadable, 1 not a
+    run log); a log a killed run left is read with a note."""
+    try:
+        logged = read_log(log)
+    except OSError as e:
+        raise fail(err, f"cannot read '{log}': {e.strerror or e}") from None
+    except LogError as e:
+        raise fail(err, str(e), EXIT_ERRORS) from None
+    if not logged.model:
+        raise fail(
+            err,
+            f"{log} holds no run record: the run was killed before it logged anything, or this "
+            "is not an atcctl log",
+            EXIT_ERRORS,
+        )
+    if not logged.complete:
+        err.print(
+            f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what it "
+            "had logged"
+        )
+    return logged
+
+
+def report_log(log: Path, as_json: bool) -> None:
+    stdout, err = consoles()
+    logged = _read(log, err)
+    compiled = compile_source(logged.source, logged.path, logged.overrides)
+    if compiled.scenario is None:
+        raise fail(err, f"the scenario stored in {log} no longer compiles", EXIT_ERRORS)
+    scenario = compiled.scenario
+    metrics = metrics_from_log(logged, scenario)
+    doc = ResultDocument(logged.controller, logged.derived_from, str(log), metrics)
+    if as_json:
+        stdout.print_json(json.dumps(_documents(logged.path, scenario.title, [doc])))
+    else:
+        stdout.print(run_summary(doc, scenario.title or logged.path))
+
+
+def draw(logs: list[Path], out: Path, kind: str) -> None:
+    from atcctl.report.plot import check_output, plot
+
+    stdout, err = consoles()
+    try:
+        check_output(out)
+    except ValueError as e:
+        raise fail(err, str(e)) from None
+    check_picture(out, err)
+    runs = [_read(log, err) for log in logs]
+    # the controllers name the logs; where two logs ran the same one, their files tell them apart
+    names = [r.controller for r in runs]
+    labels = [
+        f"{r.controller} ({log.name})" if names.count(r.controller) > 1 else r.controller
+        for r, log in zip(runs, logs, strict=True)
+    ]
+    try:
+        plot(kind, runs, out, labels)
+    except ValueError as e:
+        raise fail(err, f"cannot draw a {kind} plot: {e}") from None
+    except OSError as e:
+        raise fail(err, f"cannot write '{out}': {e.strerror or e}") from None
+    stdout.print(f"plot: {out}")
