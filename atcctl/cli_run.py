@@ -25,8 +25,8 @@ from atcctl.cli_common import (
 from atcctl.diagnostics import summary_line
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import compile_source
-from atcctl.model.records import ResultDocument, add_reductions
 from atcctl.model.resolve import NoSuchController, choose_controller
+from atcctl.model.results import ResultDocument, add_reductions
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary

@@ -24,8 +24,8 @@ from typing import Any, cast
 
 from atcctl.check import check_source
 from atcctl.model.grid import REFERENCE, Axis, Point, PointResult, SweepResult, grid
-from atcctl.model.records import ResultDocument, reduction_against
 from atcctl.model.resolve import derive_controller
+from atcctl.model.results import ResultDocument, reduction_against
 from atcctl.sim.run import on_sigint, run
 
 

@@ -30,8 +30,8 @@ from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lint.common import intrusion_bound
 from atcctl.model.grid import parse_axis
-from atcctl.model.records import ResultDocument, add_reductions
 from atcctl.model.resolve import derive_controller
+from atcctl.model.results import ResultDocument, add_reductions
 from atcctl.model.scenario import BiLevel, Scenario
 from atcctl.report import plot
 from atcctl.report.measures import (

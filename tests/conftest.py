@@ -4,13 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from atcctl.model.records import (
-    AircraftMetrics,
-    Compute,
-    LayerCompute,
-    ResultDocument,
-    RunMetrics,
-)
+from atcctl.model.results import AircraftMetrics, Compute, LayerCompute, ResultDocument, RunMetrics
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"

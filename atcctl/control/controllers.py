@@ -2,7 +2,8 @@
 
 A controller turns plant observations into held inputs. It knows nothing of the scheduler or the
 log: it offers its events (period, priority, callback) and each callback returns what it did
-(solve records, plans, setpoints) for the runner to log.
+(solve records, plans, setpoints) for the runner to log. docs/control.md ("Controllers") says
+what each does.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Reading a run's log, also one whose writer never closed it: everything up to the last
 complete chunk. ``null`` reads back as NaN in the arrays of the plant, plan and setpoint topics
 and in the numeric solver statistics; in events and metrics it stays ``None`` (there it usually
-means "none", e.g. no arrival time)."""
+means "none", e.g. no arrival time). docs/LOG.md lists every topic and field."""
 
 from __future__ import annotations
 
@@ -30,15 +30,8 @@ from atcctl.io.format import (
     LogError,
 )
 from atcctl.model.overrides import Override
-from atcctl.model.records import (
-    Event,
-    LayerInfo,
-    Plan,
-    RecordError,
-    RunMetrics,
-    SetpointUpdate,
-    SolveStats,
-)
+from atcctl.model.records import Event, LayerInfo, Plan, RecordError, SetpointUpdate, SolveStats
+from atcctl.model.results import RunMetrics
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

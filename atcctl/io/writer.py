@@ -3,7 +3,7 @@
 Chunks are small and each is flushed to the file as soon as it is complete, and a chunk is also
 closed at every scene update: a killed run loses at most the last chunk, and the reader reads such
 a file (no footer, a partial last record) up to its last complete chunk. Floats are written
-finite: NaN and ±inf become ``null``.
+finite: NaN and ±inf become ``null``. docs/LOG.md lists every topic and field.
 """
 
 from __future__ import annotations
@@ -37,14 +37,8 @@ from atcctl.io.jsonenc import encode, json_array, json_text, jsonable, scenario_
 from atcctl.io.scene import PALETTE, Scene
 from atcctl.io.schemas import topic_schema
 from atcctl.model.overrides import Override
-from atcctl.model.records import (
-    EventKind,
-    LayerInfo,
-    Plan,
-    RunMetrics,
-    SetpointUpdate,
-    SolveStats,
-)
+from atcctl.model.records import EventKind, LayerInfo, Plan, SetpointUpdate, SolveStats
+from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Scenario
 
 FloatArray = NDArray[np.float64]

@@ -81,8 +81,8 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         "unknown-setting",
         _E,
         "a setting the block does not have",
-        "Each block has a fixed set of settings (see LANGUAGE.md); a misspelt one is "
-        "reported with the closest known name.",
+        "Each block has a fixed set of settings (docs/language.md, 'Blocks and settings'); a "
+        "misspelt one is reported with the closest known name.",
     ),
     CodeInfo(
         "E103",

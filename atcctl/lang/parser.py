@@ -3,6 +3,10 @@
 The file is lexed once, split into top-level blocks by brace matching, and each block is parsed
 on its own with Lark's LALR parser. So one broken block does not hide the errors of the others,
 and a missing '}' is found where the next block begins instead of at the end of the file.
+
+One module (over 500 lines) on purpose: the lexing, the split into blocks, the recovery and the
+syntax messages are one pass over one token stream, and each step needs the others' positions.
+The syntax itself is grammar/atc.lark; docs/language.md describes it for users.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """What each block of the language may hold: the settings, their kinds of value and dimensions.
 
 The grammar accepts any ``key value``; this table gives them meaning, so the compiler can say
-"unknown setting 'hedding' in aircraft AC1 — did you mean 'heading'?".
+"unknown setting 'hedding' in aircraft AC1 — did you mean 'heading'?". docs/language.md
+("Blocks and settings") is this table for users.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 Each family of rules lives in its own module and exports ``RULES``; this package runs them all.
 Codes: E201–E203 structure and size limits, E204–W207 geometry, E210–E212 sampling of bi-level
 controllers, W220–W221 level of detail (eq. 28), W230–W231 separation sampling (eqs. 31–34),
-W240 feedback with wider local bounds, E250 an uninstalled QP backend.
+W240 feedback with wider local bounds, E250 an uninstalled QP backend (docs/language.md,
+"Diagnostics"; ``atcctl lint --explain CODE``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Point-mass aircraft model and its discretizations (CONTROL.md, "Aircraft model").
+"""Point-mass aircraft model and its discretizations (docs/control.md, "Aircraft model").
 
 State ``(x, y, v, φ)`` in m, m, m/s, rad (φ clockwise from north), input ``(α, β)`` in m/s², rad/s:
 

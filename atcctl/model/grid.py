@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 from atcctl.diagnostics import did_you_mean
 from atcctl.model.overrides import Override
-from atcctl.model.records import ResultDocument
+from atcctl.model.results import ResultDocument
 from atcctl.model.scenario import Scenario
 
 REFERENCE = "sl-ac"  # the controller eq. 29 compares every point with

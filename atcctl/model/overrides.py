@@ -7,9 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-
-class RecordError(ValueError):
-    """A JSON document that is not the record it should be; the message names the field."""
+from atcctl.model.fields import RecordError
 
 
 @dataclass(frozen=True)

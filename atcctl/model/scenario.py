@@ -2,6 +2,7 @@
 
 Times are exact integer milliseconds (``*_ms``); everything else is SI floats (m, rad, m/s, m/s²,
 rad/s). Each object keeps the source spans of its settings so that lint rules can point at them.
+What each setting means is in docs/language.md.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from atcctl.model.records import ResultDocument
+from atcctl.model.results import ResultDocument
 
 __all__ = ["compare_table", "run_summary"]
 

@@ -12,7 +12,7 @@ from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from atcctl.lang.schema import BLOCK_KINDS, setting_of
 from atcctl.model.grid import Axis, Point, SweepResult
-from atcctl.model.records import ResultDocument
+from atcctl.model.results import ResultDocument
 from atcctl.units import SI_UNIT
 
 

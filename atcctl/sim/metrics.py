@@ -1,4 +1,4 @@
-"""The metrics of a run (CONTROL.md "Metrics every run reports"), from the plant path alone.
+"""The metrics of a run (docs/control.md, "Metrics"), from the plant path alone.
 
 The plant path is the sequence of plant samples: times (T,), states (T, n, 4) and the inputs held
 from each sample to the next (T, n, 2), NaN where an aircraft is absent (it has arrived). Between
@@ -16,15 +16,8 @@ from numpy.typing import NDArray
 
 from atcctl.model import dynamics
 from atcctl.model.fuel import fuel_burned_kg
-from atcctl.model.records import (
-    AircraftMetrics,
-    Compute,
-    Intrusion,
-    LayerInfo,
-    RunMetrics,
-    SeparationLoss,
-    SolveStats,
-)
+from atcctl.model.records import LayerInfo, SolveStats
+from atcctl.model.results import AircraftMetrics, Compute, Intrusion, RunMetrics, SeparationLoss
 from atcctl.model.scenario import Scenario
 
 Array = NDArray[np.float64]

@@ -1,5 +1,6 @@
 """The plant: the "real" aircraft, integrated exactly at the scenario's step with the inputs held
-since the last local (or single-level) solve. It is the ground truth of every metric."""
+since the last local (or single-level) solve. It is the ground truth of every metric
+(docs/control.md, "Plant")."""
 
 from __future__ import annotations
 

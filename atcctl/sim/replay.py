@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from atcctl.io.mcap_log import LoggedRun
-from atcctl.model.records import EventKind, RunMetrics
+from atcctl.model.records import EventKind
+from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Scenario
 from atcctl.sim.metrics import PlantPath, run_metrics
 

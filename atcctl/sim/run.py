@@ -1,7 +1,7 @@
 """One run: a scenario, a controller, the scheduler and the plant, logged as it goes.
 
 An interrupted run (Ctrl-C) or a solver that fails keeps everything logged until then: the log is
-always closed with the metrics of what ran.
+always closed with the metrics of what ran. docs/architecture.md walks through the steps.
 """
 
 from __future__ import annotations
@@ -31,7 +31,8 @@ from atcctl.control.controllers import (
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
 from atcctl.model.overrides import Override
-from atcctl.model.records import EventKind, LayerInfo, RunMetrics, SolveStats
+from atcctl.model.records import EventKind, LayerInfo, SolveStats
+from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.metrics import PlantPath, run_metrics
 from atcctl.sim.plant import Plant

@@ -1,4 +1,4 @@
-"""The discrete-event multirate scheduler (CONTROL.md "The multirate scheduler").
+"""The discrete-event multirate scheduler (docs/control.md, "Scheduler").
 
 SimPy-sized: an event heap keyed ``(time, priority, sequence)``. Time is exact integer
 milliseconds; a periodic event's k-th firing is at ``start + k·period`` computed by

@@ -14,8 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.lang.compile import compile_source
-from atcctl.model.records import RunMetrics
 from atcctl.model.resolve import derive_controller
+from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
 from atcctl.sim.run import RunResult, run
 from tests.conftest import EXAMPLES

@@ -28,17 +28,8 @@ from atcctl.io.mcap_log import (
     topic_schema,
 )
 from atcctl.lang.compile import compile_source
-from atcctl.model.records import (
-    AircraftMetrics,
-    Compute,
-    Event,
-    EventKind,
-    LayerCompute,
-    LayerInfo,
-    RunMetrics,
-    SeparationLoss,
-    SolveStats,
-)
+from atcctl.model.records import Event, EventKind, LayerInfo, SolveStats
+from atcctl.model.results import AircraftMetrics, Compute, LayerCompute, RunMetrics, SeparationLoss
 from atcctl.model.scenario import Scenario
 
 SOURCE = """

@@ -10,7 +10,7 @@ from matplotlib.container import ErrorbarContainer
 from matplotlib.figure import Figure
 
 from atcctl.model.grid import PointResult, SweepResult, grid, parse_axis
-from atcctl.model.records import LayerCompute
+from atcctl.model.results import LayerCompute
 from atcctl.report.sweep_plot import si_unit, sweep_plot
 from atcctl.sweep import sweep
 from tests.conftest import made_up_result

@@ -14,8 +14,9 @@ import zstandard
 
 from atcctl.io.mcap_log import LogWriter, read_log
 from atcctl.lang.compile import compile_source
-from atcctl.model.records import RunMetrics, SolveStats
+from atcctl.model.records import SolveStats
 from atcctl.model.resolve import derive_controller
+from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress, RunResult, run
