@@ -69,6 +69,28 @@ def test_overrides_replace_settings_with_si_for_bare_numbers() -> None:
     assert isinstance(blc, BiLevel) and blc.setpoints.radius_m == 8000.0
 
 
+def test_overrides_reach_every_kind_of_named_block() -> None:
+    """Aircraft, forbidden areas (once silently ignored: their owner is "forbidden area F"),
+    layers and controllers each take their own --set, and no other block's."""
+    source = (EXAMPLES / "scenario1_static.atc").read_text()
+    plain = compile_source(source, "s1.atc").scenario
+    assert plain is not None
+    area = plain.forbidden[0]
+    ac = plain.aircraft[0]
+    changed = compile_source(
+        source,
+        "s1.atc",
+        [
+            Override(area.name, ("radius",), "12345"),
+            Override(ac.name, ("speed",), "190"),
+        ],
+    ).scenario
+    assert changed is not None
+    assert changed.forbidden[0].radius_m == 12345.0
+    assert [f.radius_m for f in changed.forbidden[1:]] == [f.radius_m for f in plain.forbidden[1:]]
+    assert changed.aircraft[0].speed_mps == 190.0
+
+
 def test_a_bad_override_is_a_diagnostic_pointing_into_the_set_text() -> None:
     result = compile_source(SCENARIO4, "s4.atc", [Override("rough", ("period",), "60km")])
     assert result.scenario is None

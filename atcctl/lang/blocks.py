@@ -57,7 +57,7 @@ def scenario_settings(c: Collector, blocks: list[ast.Block]) -> Settings:
 def aircraft(c: Collector, b: ast.Block) -> Aircraft | None:
     assert b.name is not None
     owner = f"aircraft {b.name}"
-    v = c.values(c.collect(b.body, "aircraft", owner), "aircraft", owner)
+    v = c.values(c.collect(b.body, "aircraft", owner, b.name), "aircraft", owner)
     complete = c.require(v, b.head_span)
     position = v.vector("position")
     heading = v.quantity("heading")
@@ -73,7 +73,7 @@ def aircraft(c: Collector, b: ast.Block) -> Aircraft | None:
 def forbidden(c: Collector, b: ast.Block) -> ForbiddenArea | None:
     assert b.name is not None
     owner = f"forbidden area {b.name}"
-    v = c.values(c.collect(b.body, "forbidden", owner), "forbidden", owner)
+    v = c.values(c.collect(b.body, "forbidden", owner, b.name), "forbidden", owner)
     complete = c.require(v, b.head_span)
     center = v.vector("center")
     radius = v.quantity("radius", Bound.POSITIVE)
@@ -123,7 +123,7 @@ def layers(
             current = parent
         base: Raw | None = raws[current] if current is not None else {}
         for n in reversed(chain):
-            own = c.collect(by_name[n].body, "layer", f"layer {n}")
+            own = c.collect(by_name[n].body, "layer", f"layer {n}", n)
             base = None if base is None else merge(base, own)
             raws[n] = base
         return raws[name]

@@ -34,7 +34,7 @@ def controller(
 ) -> Controller | None:
     assert b.name is not None
     owner = f"controller {b.name}"
-    v = c.values(c.collect(b.body, "controller", owner), "controller", owner)
+    v = c.values(c.collect(b.body, "controller", owner, b.name), "controller", owner)
     bilevel_keys = [k for k in ("global", "local", "setpoints") if k in v]
     if "layer" in v:
         if bilevel_keys:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from atcctl.diagnostics import Diagnostic, Severity, Span, did_you_mean
 from atcctl.lang import ast
 from atcctl.lang.overrides import parse_override
-from atcctl.lang.schema import BLOCK_KINDS, SCHEMAS, ValueKind, required_keys
+from atcctl.lang.schema import SCHEMAS, ValueKind, required_keys
 from atcctl.lang.values import Nested, Raw, Values
 from atcctl.model.overrides import Override
 
@@ -31,7 +31,9 @@ class Collector:
     def values(self, raw: Raw, schema: str, owner: str) -> Values:
         return Values(self, raw, schema, owner)
 
-    def collect(self, body: ast.Body, schema: str, owner: str, with_overrides: bool = True) -> Raw:
+    def collect(self, body: ast.Body, schema: str, owner: str, block: str | None = None) -> Raw:
+        """The settings of ``body`` by key, checked against ``schema``; ``block``: the name of
+        the top-level block they are, whose ``--set`` overrides are merged in."""
         keys = SCHEMAS[schema]
         raw: Raw = {}
         for s in body.settings:
@@ -76,17 +78,15 @@ class Collector:
                     )
                     continue
                 raw[s.key] = s
-        # An override names a whole block: a nested owner ("weights of layer X") is no kind.
-        # A forbidden area's owner is "forbidden area F1", so an override of F1 never applies
-        # here (issue 10 keeps behaviour as it is; the sweep's axes allow forbidden areas).
-        kind, _, name = owner.partition(" ")
-        for override in self.overrides if with_overrides else ():
-            if kind in BLOCK_KINDS and name == override.name:
+        # An override names a top-level block; a nested body ("weights of layer X") is merged
+        # with its block's override, as the override's own body.
+        for override in self.overrides if block is not None else ():
+            if override.name == block:
                 parsed = parse_override(override, schema)
                 self.diagnostics.extend(parsed.diagnostics)
                 if parsed.source is not None:
                     self.override_sources[override.label] = parsed.source
-                raw = merge(raw, self.collect(parsed.body, schema, owner, with_overrides=False))
+                raw = merge(raw, self.collect(parsed.body, schema, owner))
         return raw
 
     def unknown_setting(self, s: ast.Setting, schema: str, owner: str) -> str | None:
