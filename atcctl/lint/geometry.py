@@ -64,11 +64,13 @@ SPEED_OUT_OF_BOUNDS = CodeInfo(
     severity=Severity.WARNING,
     summary="an aircraft's initial speed is outside a layer's speed bounds",
     explanation=(
-        "Each layer bounds the predicted speed at every step (eqs. 9 and 21). An aircraft "
-        "whose initial speed lies outside a layer's range must first accelerate into it; if its "
-        "acceleration bound cannot do so within one period the layer's first solves are "
-        "infeasible, and with a fixed speed (accel 0) every solve is. Start the aircraft within "
-        "the range, or widen the layer's speed bounds."
+        "A layer whose acceleration is free bounds the predicted speed at every step (eqs. 9 "
+        "and 21). An aircraft whose initial speed lies outside the range must first accelerate "
+        "into it; if its acceleration bound cannot do so within one period the layer's first "
+        "solves are infeasible (elastic mode). With a fixed speed (accel 0) the bounds are no "
+        "constraint: the aircraft keeps its initial speed, outside the range the layer and its "
+        "lint rules assume (they use the range's top speed). Start the aircraft within the "
+        "range, or widen the layer's speed bounds."
     ),
 )
 
