@@ -214,5 +214,7 @@ def sweep(
         if r.result is not None and ref is not None and ref.result is not None:
             reduced = replace(r.result, reduction_vs_sl_ac=reduction_against(ref.result, r.result))
             r = replace(r, result=reduced)
+            if controller == REFERENCE and ref.point == p:  # SL-AC's sweep: its own reference
+                references[keys[p.index] or ""] = r
         ordered.append(r)
     return SweepResult(list(axes), ordered, references, interrupted)

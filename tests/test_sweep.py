@@ -121,6 +121,18 @@ def test_sweep_runs_the_grid_and_the_sl_ac_reference(tmp_path: Path) -> None:
     assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 3
 
 
+def test_a_sweep_of_sl_ac_is_its_own_reference() -> None:
+    """The first point of each SL-AC configuration is the reference: its reduction is 0, in the
+    points and in the references alike (as the --json document lists both)."""
+    result = sweep(SMALL, "small.atc", "sl-ac", [parse_axis("rough.period=60,120")], 2, None)
+    first, second = (r.result for r in result.points)
+    (ref,) = result.references.values()
+    assert first is not None and second is not None and ref.result is not None
+    assert first.reduction_vs_sl_ac == 0.0 and ref.result == first
+    t0, t1 = first.metrics.compute.total_s, second.metrics.compute.total_s
+    assert second.reduction_vs_sl_ac == pytest.approx((t0 - t1) / t0)
+
+
 def test_sweep_cli(tmp_path: Path) -> None:
     f = tmp_path / "small.atc"
     f.write_text(SMALL)

@@ -15,8 +15,6 @@ import numpy as np
 from atcctl.model.records import finite_lists
 from atcctl.model.scenario import BiLevel, Scenario
 
-json_array = finite_lists  # a float array as nested lists, non-finite entries as None
-
 
 def jsonable(value: Any) -> Any:
     """``value`` as plain JSON data: non-finite floats become None, numpy values Python ones."""
@@ -30,7 +28,7 @@ def jsonable(value: Any) -> Any:
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.ndarray):
         if value.dtype.kind == "f":
-            return json_array(value)
+            return finite_lists(value)
         return jsonable(value.tolist())
     if isinstance(value, np.generic):
         return jsonable(value.item())

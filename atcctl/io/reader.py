@@ -1,7 +1,8 @@
 """Reading a run's log, also one whose writer never closed it: everything up to the last
-complete chunk. ``null`` reads back as NaN in the arrays of the plant, plan and setpoint topics
-and in the numeric solver statistics; in events and metrics it stays ``None`` (there it usually
-means "none", e.g. no arrival time). docs/LOG.md lists every topic and field."""
+complete chunk. ``null`` reads back as NaN where the run had a float (the plant, plan and
+setpoint arrays, the solver statistics, the metrics' measured figures) and as ``None`` where it
+means "none" (no arrival time, no separation with one aircraft, no reduction; events' data).
+docs/LOG.md lists every topic and field."""
 
 from __future__ import annotations
 

@@ -33,11 +33,18 @@ from atcctl.io.format import (
     TOPIC_SOLVE,
     TOPICS,
 )
-from atcctl.io.jsonenc import encode, json_array, json_text, jsonable, scenario_to_json
+from atcctl.io.jsonenc import encode, json_text, jsonable, scenario_to_json
 from atcctl.io.scene import PALETTE, Scene
 from atcctl.io.schemas import topic_schema
 from atcctl.model.overrides import Override
-from atcctl.model.records import EventKind, LayerInfo, Plan, SetpointUpdate, SolveStats
+from atcctl.model.records import (
+    EventKind,
+    LayerInfo,
+    Plan,
+    SetpointUpdate,
+    SolveStats,
+    finite_lists,
+)
 from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Scenario
 
@@ -167,8 +174,8 @@ class LogWriter:
             {
                 "t_ms": t_ms,
                 "names": list(names),
-                "states": json_array(s),
-                "inputs": json_array(u),
+                "states": finite_lists(s),
+                "inputs": finite_lists(u),
             },
         )
         self._scene.present = {name: s[i].copy() for i, name in enumerate(names)}

@@ -98,8 +98,11 @@ def array(doc: Any, key: str, what: str, shape: tuple[int | None, ...]) -> Float
         a = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         a = None
-    if a is not None and a.size == 0 and len(shape) > 1:
-        a = a.reshape(0, *(0 if d is None else d for d in shape[1:]))
+    if a is not None and a.size == 0 and a.ndim < len(shape):
+        # [] or [[], []] carry no inner lengths: an empty array of the shape asked for
+        target = tuple(0 if d is None else d for d in shape)
+        if 0 in target:
+            a = a.reshape(target)
     if (
         a is None
         or a.ndim != len(shape)

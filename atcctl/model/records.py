@@ -119,7 +119,7 @@ class SolveStats:
     solve_time_s: float
     total_time_s: float
     elastic: bool
-    backend: str
+    backend: str | None  # None: not logged
     failed: bool  # the SQP gave no usable plan: the shifted previous plan was applied
 
     FLOATS: ClassVar[tuple[str, ...]] = (
@@ -162,21 +162,42 @@ class SolveStats:
 
     @classmethod
     def from_json(cls, doc: Any) -> SolveStats:
+        """As the format's schema allows: the solve's identity (t_ms, layer, role, aircraft) is
+        required, a missing statistic reads as unknown (NaN, 0, false), ``elastic`` may be a
+        count, ``backend`` null, and further keys are ignored."""
         what = "an /atcctl/solve message"
         t_ms = F.integer(doc, "t_ms", what)
-        floats = {key: F.number(doc, key, what, nullable=True) for key in cls.FLOATS}
+        given = {**_SOLVE_DEFAULTS, **{k: v for k, v in doc.items() if k in _SOLVE_DEFAULTS}}
+        elastic = given["elastic"]
+        if not isinstance(elastic, bool | int):
+            raise RecordError(f"{what}: field 'elastic' should be true, false or a count")
+        backend = given["backend"]
+        if backend is not None and not isinstance(backend, str):
+            raise RecordError(f"{what}: field 'backend' should be a name or null")
+        floats = {key: F.number(given, key, what, nullable=True) for key in cls.FLOATS}
         return cls(
             t_ms=t_ms,
             layer=F.text(doc, "layer", what),
             role=F.text(doc, "role", what),
             aircraft=F.names(doc, "aircraft", what),
-            status=F.text(doc, "status", what),
-            iterations=F.integer(doc, "iterations", what),
-            elastic=F.flag(doc, "elastic", what),
-            backend=F.text(doc, "backend", what),
-            failed=F.flag(doc, "failed", what),
+            status=F.text(given, "status", what),
+            iterations=F.integer(given, "iterations", what),
+            elastic=bool(elastic),
+            backend=backend,
+            failed=F.flag(given, "failed", what),
             **floats,
         )
+
+
+# What a solve message that leaves a statistic out is read as.
+_SOLVE_DEFAULTS: dict[str, Any] = {
+    "status": "unknown",
+    "iterations": 0,
+    "elastic": False,
+    "backend": None,
+    "failed": False,
+    **dict.fromkeys(SolveStats.FLOATS),
+}
 
 
 @dataclass(frozen=True, eq=False)

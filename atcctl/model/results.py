@@ -74,10 +74,6 @@ class Intrusion(_Interval):
     EXTREME: ClassVar[str] = "max_m"
     WHAT: ClassVar[str] = "an intrusion"
 
-    @property
-    def max_m(self) -> float:
-        return self.extreme_m
-
 
 @dataclass(frozen=True)
 class SeparationLoss(_Interval):

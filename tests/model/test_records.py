@@ -74,3 +74,24 @@ def test_each_record_reads_back_what_it_wrote(record: Any) -> None:
 def test_a_wrong_document_names_its_field(cls: Any, document: Any, message: str) -> None:
     with pytest.raises(RecordError, match=message):
         cls.from_json(document)
+
+
+def test_a_solve_message_reads_as_the_format_allows() -> None:
+    """Format 1's schema requires only the solve's identity; elastic may be a count, backend
+    null, and other keys may be there."""
+    identity = {"t_ms": 30_000, "layer": "rough", "role": "global", "aircraft": ["AC1"]}
+    bare = SolveStats.from_json(identity)
+    assert (bare.status, bare.iterations, bare.elastic, bare.backend, bare.failed) == (
+        "unknown",
+        0,
+        False,
+        None,
+        False,
+    )
+    assert math.isnan(bare.total_time_s) and math.isnan(bare.objective)
+    counted = SolveStats.from_json({**identity, "elastic": 3, "backend": None, "qp_count": 7})
+    assert counted.elastic is True and counted.backend is None
+    with pytest.raises(RecordError, match="'elastic' should be true, false or a count"):
+        SolveStats.from_json({**identity, "elastic": "yes"})
+    with pytest.raises(RecordError, match="no field 'aircraft'"):
+        SolveStats.from_json({k: v for k, v in identity.items() if k != "aircraft"})

@@ -217,6 +217,7 @@ def test_ctrl_c_stops_then_interrupts_but_waits_while_the_run_closes() -> None:
 
     from atcctl.sim.run import _sigint_stops
 
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN when started in the background
     with _sigint_stops() as stop:
         os.kill(os.getpid(), signal.SIGINT)
         assert stop.asked()  # the first asks the run to stop after the current instant
@@ -225,4 +226,4 @@ def test_ctrl_c_stops_then_interrupts_but_waits_while_the_run_closes() -> None:
         stop.closing = True
         os.kill(os.getpid(), signal.SIGINT)  # while closing the log it waits
         assert stop.asked()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # restored
