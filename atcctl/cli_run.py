@@ -23,6 +23,7 @@ from atcctl.cli_common import (
     fail,
 )
 from atcctl.diagnostics import summary_line
+from atcctl.io.format import LogBusyError, LogWriteError
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.resolve import NoSuchController, choose_controller
@@ -98,7 +99,22 @@ def _run_one(
                     f"{p.active} flying",
                 )
 
-        return run(scenario, spec, out, progress)
+        try:
+            return run(scenario, spec, out, progress)
+        except LogBusyError as e:
+            raise fail(err, str(e)) from None
+        except LogWriteError as e:  # before the first step: nothing ran
+            raise fail(err, f"{e}; nothing ran", EXIT_ERRORS) from None
+
+
+def _log_failed(err: Console, result: RunResult) -> typer.Exit:
+    """The exit of a run whose log could not be written to the end (its summary is printed)."""
+    return fail(
+        err,
+        f"{result.log_error}; the run stopped at {result.metrics.simulated_s:.0f} s and the log "
+        "keeps what was written before",
+        EXIT_ERRORS,
+    )
 
 
 def _default_log(directory: Path, scenario_path: Path, controller: str) -> Path:
@@ -122,6 +138,8 @@ def run_one(file: Path, controller: str | None, out: Path | None, as_json: bool)
         stdout.print_json(json.dumps(_documents(str(file), scenario.title, [doc])))
     else:
         stdout.print(run_summary(doc, scenario.title or file.name))
+    if result.log_error is not None:
+        raise _log_failed(err, result)
     raise typer.Exit(EXIT_INTERRUPTED if result.interrupted else EXIT_OK)
 
 
@@ -144,6 +162,7 @@ def compare_runs(
     results: list[ResultDocument] = []
     logs: list[Path] = []
     interrupted = False
+    failed: RunResult | None = None
     for spec in specs:
         log = _default_log(out, file, spec.name)
         logs.append(log)
@@ -151,6 +170,7 @@ def compare_runs(
         results.append(ResultDocument(spec.name, spec.derived_from, str(log), result.metrics))
         if result.interrupted:
             interrupted = True
+            failed = result if result.log_error is not None else None
             skipped = [s.name for s in specs[len(results) :]]
             if skipped:
                 err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
@@ -174,6 +194,8 @@ def compare_runs(
             stdout.print(f"[dim]{r.controller}: {r.log}[/dim]")
         for p in written:
             stdout.print(f"plot: {p}")
+    if failed is not None:
+        raise _log_failed(err, failed)
     if plot_error is not None:
         raise fail(err, plot_error)
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
@@ -218,8 +240,8 @@ def _read(log: Path, err: Console) -> LoggedRun:
         )
     if not logged.complete:
         err.print(
-            f"[yellow]note[/yellow]: {log} ends early (the run was killed); this is what it "
-            "had logged"
+            f"[yellow]note[/yellow]: {log} ends early (the run was killed, or its disk filled); "
+            "this is what it had logged"
         )
     return logged
 

@@ -257,7 +257,7 @@ def test_a_killed_run_leaves_a_log_that_report_reads(tmp_path: Path) -> None:
 
     reported = invoke("report", str(log))
     assert reported.exit_code == 0, reported.output
-    assert "ends early (the run was killed)" in reported.stderr
+    assert "ends early (the run was killed, or its disk filled)" in reported.stderr
     assert "interrupted at" in reported.stdout
 
 
@@ -281,3 +281,88 @@ def test_a_log_without_a_run_record_is_an_error(tmp_path: Path) -> None:
     empty.write_bytes(b"")
     reported = invoke("report", str(empty))
     assert reported.exit_code == 1 and "holds no run record" in reported.output
+
+
+# --- issue 11: a full disk, two runs on one log, logs from elsewhere ------------------------
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full here")
+def test_a_log_on_a_full_device_is_an_error_not_a_traceback(short_file: Path) -> None:
+    done = subprocess.run(
+        [*PYTHON_MAIN, "run", str(short_file), "--out", "/dev/full"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 1, done.stderr
+    assert "cannot write the log '/dev/full': No space left on device" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def _small_file_system(limit: int) -> Any:
+    """In the child: files may grow to ``limit`` bytes, as on a nearly full disk (past it a
+    write fails; SIGXFSZ would kill the process instead, so it is ignored as a disk is)."""
+    import resource
+
+    def preexec() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return preexec
+
+
+def test_a_disk_that_fills_during_a_run_gives_the_summary_and_a_readable_log(
+    short_file: Path, tmp_path: Path
+) -> None:
+    log = tmp_path / "x.mcap"
+    done = subprocess.run(
+        [*PYTHON_MAIN, "run", str(short_file), "--out", str(log)],
+        capture_output=True,
+        text=True,
+        check=False,
+        preexec_fn=_small_file_system(40_000),
+    )
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    assert f"cannot write the log '{log}': File too large" in done.stderr
+    assert "the run stopped at" in done.stderr and "the log keeps what was written" in done.stderr
+    assert "compute per layer" in done.stdout  # the summary of what ran
+    logged = read_log(log)
+    assert not logged.complete and logged.plant_times_ms.size > 0
+    assert invoke("report", str(log)).exit_code == 0
+
+
+def test_a_second_run_on_a_log_being_written_is_refused(short_file: Path, tmp_path: Path) -> None:
+    from atcctl.io.mcap_log import LogWriter
+    from atcctl.lang.compile import compile_source
+    from atcctl.model.records import EventKind
+
+    log = tmp_path / "busy.mcap"
+    scenario = compile_source(SHORT_BLC_ONLY, "short.atc").scenario
+    assert scenario is not None
+    with LogWriter(log, scenario, "blc", None, ()) as first:
+        first.event(0, EventKind.ARRIVAL, {"aircraft": "AC1"})
+        done = subprocess.run(
+            [*PYTHON_MAIN, "run", str(short_file), "--out", str(log)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert done.returncode == 2
+        assert "is being written by another run" in done.stderr
+    # the first run's log is whole: the refused run did not truncate or interleave it
+    logged = read_log(log)
+    assert logged.complete and logged.controller == "blc" and len(logged.events) == 1
+
+
+def test_report_of_a_log_killed_before_its_first_step_shows_no_nan(tmp_path: Path) -> None:
+    from atcctl.io.mcap_log import LogWriter
+    from atcctl.lang.compile import compile_source
+
+    log = tmp_path / "early.mcap"
+    scenario = compile_source(SHORT_BLC_ONLY, "short.atc").scenario
+    assert scenario is not None
+    LogWriter(log, scenario, "blc", None, ()).close()
+    result = invoke("report", str(log))
+    assert result.exit_code == 0, result.output
+    assert "nan" not in result.output.lower()

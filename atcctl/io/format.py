@@ -52,3 +52,25 @@ SOLVE_KEYS: Final = ("t_ms", "layer", "role", "aircraft")
 
 class LogError(Exception):
     """A file that is not an atcctl run log, or one this version cannot read."""
+
+
+class LogBusyError(LogError):
+    """The log's file is being written by another run (it holds the file's lock)."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(
+            f"the log '{path}' is being written by another run; wait for that run to end, or "
+            "give this one another --out"
+        )
+        self.path = path
+
+
+class LogWriteError(Exception):
+    """The log could not be written (a full disk, a file size limit, an I/O error): what was
+    written before stays readable up to its last complete chunk."""
+
+    def __init__(self, path: str, cause: OSError) -> None:
+        why = cause.strerror or str(cause)
+        super().__init__(f"cannot write the log '{path}': {why}")
+        self.path = path
+        self.cause = cause

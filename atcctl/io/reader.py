@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from atcctl.io.format import (
     FORMAT_VERSION,
     MAGIC,
+    NS_PER_MS,
     TOPIC_EVENT,
     TOPIC_METRICS,
     TOPIC_PLAN,
@@ -28,10 +29,20 @@ from atcctl.io.format import (
     TOPIC_SCENE,
     TOPIC_SETPOINTS,
     TOPIC_SOLVE,
+    TOPICS,
     LogError,
 )
 from atcctl.model.overrides import Override
-from atcctl.model.records import Event, LayerInfo, Plan, RecordError, SetpointUpdate, SolveStats
+from atcctl.model.records import (
+    Event,
+    LayerInfo,
+    Plan,
+    PlantSample,
+    RecordError,
+    RunHeader,
+    SetpointUpdate,
+    SolveStats,
+)
 from atcctl.model.results import RunMetrics
 
 FloatArray = NDArray[np.float64]
@@ -85,81 +96,105 @@ class _Reading:
             yield record
 
 
-def _decode(topic: str, data: bytes) -> Any:
-    try:
-        return json.loads(data)
-    except ValueError as e:
-        raise LogError(f"a {topic} message is not JSON ({e}): not an atcctl log?") from None
+_OURS = frozenset(TOPICS) - {TOPIC_SCENE}  # the picture is for Foxglove: never read back
 
 
 @dataclass
 class _Collected:
-    run: dict[str, Any] | None = None
-    plant: list[dict[str, Any]] = field(default_factory=list)
-    plans: list[dict[str, Any]] = field(default_factory=list)
-    setpoints: list[dict[str, Any]] = field(default_factory=list)
-    solves: list[dict[str, Any]] = field(default_factory=list)
-    events: list[dict[str, Any]] = field(default_factory=list)
-    metrics: dict[str, Any] | None = None
+    run: RunHeader | None = None
+    plant: list[PlantSample] = field(default_factory=list)
+    plans: list[Plan] = field(default_factory=list)
+    setpoints: list[SetpointUpdate] = field(default_factory=list)
+    solves: list[SolveStats] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
+    metrics: RunMetrics | None = None
     footer: bool = False
+    version: Any = FORMAT_VERSION  # as the run message gave it
 
 
-def _collect(f: IO[bytes]) -> tuple[_Collected, bool]:
+def _document(path: Path, topic: str, count: int, message: Message) -> Any:
+    where = f"{path}: message {count} on {topic} (t = {message.log_time // NS_PER_MS} ms)"
+    try:
+        return json.loads(message.data)
+    except ValueError as e:
+        raise LogError(f"{where} is not JSON ({e}): not an atcctl log?") from None
+
+
+def _collect(f: IO[bytes], path: Path) -> tuple[_Collected, bool]:
+    """Every message of an atcctl topic, each read as its record; topics of others (a camera's,
+    say) are skipped. A message that is not its record is named, with its place in the file."""
     reading = _Reading(f)
     out = _Collected()
     topics: dict[int, str] = {}
+    count = 0
     for record in reading.records():
         if isinstance(record, Channel):
             topics[record.id] = record.topic
         elif isinstance(record, Footer):
             out.footer = True
         elif isinstance(record, Message):
+            count += 1
             topic = topics.get(record.channel_id)
-            if topic is None or topic == TOPIC_SCENE:
+            if topic not in _OURS:
                 continue
-            document = _decode(topic, record.data)
-            if topic == TOPIC_RUN:
-                out.run = document
-            elif topic == TOPIC_PLANT:
-                out.plant.append(document)
-            elif topic == TOPIC_PLAN:
-                out.plans.append(document)
-            elif topic == TOPIC_SETPOINTS:
-                out.setpoints.append(document)
-            elif topic == TOPIC_SOLVE:
-                out.solves.append(document)
-            elif topic == TOPIC_EVENT:
-                out.events.append(document)
-            elif topic == TOPIC_METRICS:
-                out.metrics = document
+            document = _document(path, topic, count, record)
+            try:
+                if topic == TOPIC_RUN:
+                    if isinstance(document, dict):
+                        out.version = document.get("version", FORMAT_VERSION)
+                        _check_version(path, out.version)
+                    out.run = RunHeader.from_json(document)
+                elif topic == TOPIC_PLANT:
+                    out.plant.append(PlantSample.from_json(document))
+                elif topic == TOPIC_PLAN:
+                    out.plans.append(Plan.from_json(document))
+                elif topic == TOPIC_SETPOINTS:
+                    out.setpoints.append(SetpointUpdate.from_json(document))
+                elif topic == TOPIC_SOLVE:
+                    out.solves.append(SolveStats.from_json(document))
+                elif topic == TOPIC_EVENT:
+                    out.events.append(Event.from_json(document))
+                elif topic == TOPIC_METRICS:
+                    out.metrics = RunMetrics.from_json(document)
+            except RecordError as e:
+                t_ms = record.log_time // NS_PER_MS
+                raise LogError(f"{path}: message {count} on {topic} (t = {t_ms} ms): {e}") from None
     return out, out.footer and reading.clean_end
 
 
+def _check_version(path: Path, version: Any) -> None:
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise LogError(
+            f"{path} has log format version {version!r}; this atcctl reads versions up to "
+            f"{FORMAT_VERSION}: upgrade atcctl to read it"
+        )
+
+
 def _plant_arrays(
-    plant: list[dict[str, Any]], names: list[str]
+    plant: list[PlantSample], names: list[str]
 ) -> tuple[IntArray, FloatArray, FloatArray]:
     index = {name: i for i, name in enumerate(names)}
-    for doc in plant:
-        for name in doc["names"]:
+    for sample in plant:
+        for name in sample.names:
             if name not in index:  # not in the model: keep it, after the model's aircraft
                 index[name] = len(names)
                 names.append(name)
-    times = np.array([doc["t_ms"] for doc in plant], dtype=np.int64)
+    times = np.array([sample.t_ms for sample in plant], dtype=np.int64)
     states = np.full((len(plant), len(names), 4), np.nan)
     inputs = np.full((len(plant), len(names), 2), np.nan)
-    for k, doc in enumerate(plant):
-        if doc["names"]:
-            rows = [index[name] for name in doc["names"]]
-            states[k, rows] = np.array(doc["states"], dtype=np.float64)  # None → NaN
-            inputs[k, rows] = np.array(doc["inputs"], dtype=np.float64)
+    for k, sample in enumerate(plant):
+        if sample.names:
+            rows = [index[name] for name in sample.names]
+            states[k, rows] = sample.states
+            inputs[k, rows] = sample.inputs
     return times, states, inputs
 
 
 def read_log(path: Path) -> LoggedRun:
     """Read a run log, also one whose writer never closed it (``complete`` is then False).
 
-    Raises :class:`LogError` for a file that is not an MCAP file, or a log written by a newer
-    format version."""
+    Raises :class:`LogError` for a file that is not an MCAP file, a log written by a newer
+    format version, or a message that is not the record its topic holds (the error names it)."""
     with open(path, "rb") as f:
         head = f.read(len(MAGIC))
         if head != MAGIC[: len(head)]:
@@ -168,45 +203,28 @@ def read_log(path: Path) -> LoggedRun:
             collected, complete = _Collected(), False  # killed before the header was written
         else:
             f.seek(0)
-            collected, complete = _collect(f)
+            collected, complete = _collect(f, path)
     if collected.run is None and complete:
         raise LogError(f"{path} is an MCAP file but not an atcctl run log: it has no {TOPIC_RUN}")
-    run = collected.run or {}  # none: killed before the first chunk reached the disk
-    version = run.get("version", FORMAT_VERSION)
-    if not isinstance(version, int) or version > FORMAT_VERSION:
-        raise LogError(
-            f"{path} has log format version {version!r}; this atcctl reads versions up to "
-            f"{FORMAT_VERSION}: upgrade atcctl to read it"
-        )
-    model = run.get("model") or {}
-    names = [str(a["name"]) for a in model.get("aircraft", [])]
+    run = collected.run  # None: killed before the first chunk reached the disk
+    names = run.aircraft if run is not None else []
     times, states, inputs = _plant_arrays(collected.plant, names)
-    try:
-        layers = tuple(LayerInfo.from_json(x) for x in run.get("layers", []))
-        overrides = tuple(Override.from_json(x) for x in run.get("overrides", []))
-        plans = [Plan.from_json(doc) for doc in collected.plans]
-        setpoints = [SetpointUpdate.from_json(doc) for doc in collected.setpoints]
-        solves = [SolveStats.from_json(doc) for doc in collected.solves]
-        events = [Event.from_json(doc) for doc in collected.events]
-        metrics = None if collected.metrics is None else RunMetrics.from_json(collected.metrics)
-    except RecordError as e:
-        raise LogError(f"{path}: {e}") from None
     return LoggedRun(
-        source=str(run.get("source", "")),
-        path=str(run.get("path", "")),
-        overrides=overrides,
-        controller=str(run.get("controller", "")),
-        derived_from=run.get("derived_from"),
-        layers=layers,
-        model=model,
+        source=run.source if run else "",
+        path=run.path if run else "",
+        overrides=run.overrides if run else (),
+        controller=run.controller if run else "",
+        derived_from=run.derived_from if run else None,
+        layers=run.layers if run else (),
+        model=dict(run.model) if run else {},
         plant_times_ms=times,
         names=names,
         states=states,
         inputs=inputs,
-        plans=plans,
-        setpoints=setpoints,
-        solves=solves,
-        events=events,
-        metrics=metrics,
+        plans=collected.plans,
+        setpoints=collected.setpoints,
+        solves=collected.solves,
+        events=collected.events,
+        metrics=collected.metrics,
         complete=complete,
     )

@@ -1,5 +1,10 @@
 """Writing a run's log (the format in :mod:`atcctl.io.format`).
 
+The file is locked while it is written (``flock``): a second run given the same ``--out`` is
+refused (:class:`LogBusyError`) instead of interleaving its messages with the first's. A write
+that fails (a full disk, a file size limit) raises :class:`LogWriteError` once and the writer
+writes nothing more; what it wrote before stays readable.
+
 Chunks are small and each is flushed to the file as soon as it is complete, and a chunk is also
 closed at every scene update: a killed run loses at most the last chunk, and the reader reads such
 a file (no footer, a partial last record) up to its last complete chunk. Floats are written
@@ -8,7 +13,10 @@ finite: NaN and ±inf become ``null``. docs/LOG.md lists every topic and field.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import os
+import stat
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -32,6 +40,8 @@ from atcctl.io.format import (
     TOPIC_SETPOINTS,
     TOPIC_SOLVE,
     TOPICS,
+    LogBusyError,
+    LogWriteError,
 )
 from atcctl.io.jsonenc import encode, json_text, jsonable, scenario_to_json
 from atcctl.io.scene import PALETTE, Scene
@@ -41,9 +51,10 @@ from atcctl.model.records import (
     EventKind,
     LayerInfo,
     Plan,
+    PlantSample,
+    RunHeader,
     SetpointUpdate,
     SolveStats,
-    finite_lists,
 )
 from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import Scenario
@@ -67,6 +78,32 @@ def _check_shape(what: str, a: NDArray[Any], expected: tuple[int | None, ...]) -
     return out
 
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: the log is not locked
+    fcntl = None  # type: ignore[assignment]
+
+
+def _open_locked(path: Path) -> IO[bytes]:
+    """``path`` opened for writing from its start, once this process holds its lock: the file
+    is emptied only after the lock is taken, so a run that is refused harms nothing."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT, 0o666)
+    try:
+        if fcntl is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise LogBusyError(str(path)) from None
+            except OSError:
+                pass  # a file system without locks: write unlocked, as before
+        if stat.S_ISREG(os.fstat(fd).st_mode):
+            os.ftruncate(fd, 0)
+        return os.fdopen(fd, "wb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 class LogWriter:
     """Writes one run's log. Use as a context manager, or call :meth:`close` (idempotent)."""
 
@@ -81,8 +118,13 @@ class LogWriter:
     ) -> None:
         """``overrides``: settings given outside the file (a sweep's ``--set``); `report`
         applies them again to the logged source."""
-        self._file: IO[bytes] = open(path, "wb")  # noqa: SIM115 - closed by close()
+        self._path = str(path)
+        try:
+            self._file: IO[bytes] = _open_locked(path)
+        except OSError as e:
+            raise LogWriteError(self._path, e) from None
         self._closed = False
+        self._failed: LogWriteError | None = None
         self._last_ms = 0
         self._scene = Scene(
             scenario, {a.name: PALETTE[i % len(PALETTE)] for i, a in enumerate(scenario.aircraft)}
@@ -91,7 +133,7 @@ class LogWriter:
             self._start(scenario, controller, derived_from, layers, overrides)
         except BaseException:
             self._closed = True
-            self._file.close()
+            self._close_file()
             raise
 
     def _start(
@@ -103,34 +145,48 @@ class LogWriter:
         overrides: Sequence[Override],
     ) -> None:
         self._writer = Writer(self._file, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        self._writer.start(library=f"atcctl/{__version__} {LIBRARY_IDENTIFIER}")
-        self._channels: dict[str, int] = {}
-        for topic in TOPICS:
-            name, schema = topic_schema(topic)
-            schema_id = self._writer.register_schema(
-                name=name, encoding="jsonschema", data=encode(schema)
-            )
-            self._channels[topic] = self._writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=schema_id
-            )
-        self._write(
-            TOPIC_RUN,
-            0,
-            {
-                "format": "atcctl-log",
-                "version": FORMAT_VERSION,
-                "atcctl": __version__,
-                "controller": controller,
-                "derived_from": derived_from,
-                "layers": [layer.to_json() for layer in layers],
-                "path": scenario.path,
-                "source": scenario.source,
-                "overrides": [o.to_json() for o in overrides],
-                "model": scenario_to_json(scenario),
-            },
+        with self._writing():
+            self._writer.start(library=f"atcctl/{__version__} {LIBRARY_IDENTIFIER}")
+            self._channels: dict[str, int] = {}
+            for topic in TOPICS:
+                name, schema = topic_schema(topic)
+                schema_id = self._writer.register_schema(
+                    name=name, encoding="jsonschema", data=encode(schema)
+                )
+                self._channels[topic] = self._writer.register_channel(
+                    topic=topic, message_encoding="json", schema_id=schema_id
+                )
+        header = RunHeader(
+            version=FORMAT_VERSION,
+            atcctl=__version__,
+            controller=controller,
+            derived_from=derived_from,
+            layers=tuple(layers),
+            path=scenario.path,
+            source=scenario.source,
+            overrides=tuple(overrides),
+            model=scenario_to_json(scenario),
         )
+        self._write(TOPIC_RUN, 0, header.to_json())
         # What ran is on disk before the first step.
-        self._writer.flush()  # type: ignore[no-untyped-call]
+        with self._writing():
+            self._writer.flush()  # type: ignore[no-untyped-call]
+
+    @contextmanager
+    def _writing(self) -> Iterator[None]:
+        """Around every write to the file: the first that fails ends the writing, once."""
+        if self._failed is not None:
+            raise self._failed
+        try:
+            yield
+        except OSError as e:
+            self._failed = LogWriteError(self._path, e)
+            raise self._failed from None
+
+    @property
+    def failed(self) -> LogWriteError | None:
+        """Why the log could not be written, once a write failed."""
+        return self._failed
 
     def __enter__(self) -> LogWriter:
         return self
@@ -152,11 +208,12 @@ class LogWriter:
             raise ValueError(f"the log is closed: cannot write to {topic}")
         self._last_ms = max(self._last_ms, t_ms)
         ns = t_ms * NS_PER_MS
-        self._writer.add_message(
-            channel_id=self._channels[topic], log_time=ns, publish_time=ns, data=text.encode()
-        )
-        # The writer hands over whole chunks only: this puts each one on disk when it is done.
-        self._file.flush()
+        with self._writing():
+            self._writer.add_message(
+                channel_id=self._channels[topic], log_time=ns, publish_time=ns, data=text.encode()
+            )
+            # The writer hands over whole chunks only: this puts each one on disk when done.
+            self._file.flush()
 
     def plant(
         self, t_ms: int, names: Sequence[str], states: NDArray[Any], inputs: NDArray[Any]
@@ -168,16 +225,7 @@ class LogWriter:
         n = len(names)
         s = _check_shape("plant states", states, (n, 4))
         u = _check_shape("plant inputs", inputs, (n, 2))
-        self._write(
-            TOPIC_PLANT,
-            t_ms,
-            {
-                "t_ms": t_ms,
-                "names": list(names),
-                "states": finite_lists(s),
-                "inputs": finite_lists(u),
-            },
-        )
+        self._write(TOPIC_PLANT, t_ms, PlantSample(t_ms, tuple(names), s, u).to_json())
         self._scene.present = {name: s[i].copy() for i, name in enumerate(names)}
         last = self._scene.last_ms
         if last is None or t_ms - last >= SCENE_PERIOD_MS:
@@ -246,16 +294,29 @@ class LogWriter:
         self._scene.last_ms = t_ms
         self._write_json(TOPIC_SCENE, t_ms, self._scene.update_json(t_ms))
         # A chunk boundary at every scene update bounds what a kill loses in simulated time.
-        self._writer.flush()  # type: ignore[no-untyped-call]
+        with self._writing():
+            self._writer.flush()  # type: ignore[no-untyped-call]
 
     def close(self) -> None:
-        """Write the final scene, the summary and the footer, and close the file."""
+        """Write the final scene, the summary and the footer, and close the file (and release
+        its lock). After a failed write only the file is closed: it ends at its last complete
+        chunk, which the reader reads."""
         if self._closed:
             return
         try:
-            if self._scene.last_ms != self._last_ms:
-                self._publish_scene(self._last_ms)
-            self._writer.finish()  # type: ignore[no-untyped-call]
+            if self._failed is None:
+                if self._scene.last_ms != self._last_ms:
+                    self._publish_scene(self._last_ms)
+                with self._writing():
+                    self._writer.finish()  # type: ignore[no-untyped-call]
         finally:
             self._closed = True
+            self._close_file()
+
+    def _close_file(self) -> None:
+        try:
             self._file.close()
+        except OSError as e:  # the buffer's last bytes: the same full disk, say
+            if self._failed is None:
+                self._failed = LogWriteError(self._path, e)
+                raise self._failed from None

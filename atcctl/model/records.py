@@ -18,13 +18,16 @@ from numpy.typing import NDArray
 
 from atcctl.model import fields as F
 from atcctl.model.fields import RecordError, finite_lists
+from atcctl.model.overrides import Override
 
 __all__ = [
     "Event",
     "EventKind",
     "LayerInfo",
     "Plan",
+    "PlantSample",
     "RecordError",
+    "RunHeader",
     "SetpointUpdate",
     "SolveStats",
     "finite_lists",
@@ -42,6 +45,8 @@ class EventKind(StrEnum):
     INTERRUPTED = "interrupted"
     INTRUSION = "intrusion"
     LOSS_OF_SEPARATION = "loss_of_separation"
+    ELASTIC = "elastic"  # a solve needed elastic mode (some constraint could not be met)
+    LOG_WRITE_FAILED = "log_write_failed"  # never in a log: the run's own note of why it ended
 
 
 @dataclass(frozen=True)
@@ -198,6 +203,100 @@ _SOLVE_DEFAULTS: dict[str, Any] = {
     "failed": False,
     **dict.fromkeys(SolveStats.FLOATS),
 }
+
+
+@dataclass(frozen=True)
+class RunHeader:
+    """What ran (the ``/atcctl/run`` message, written first): the format's version, the
+    controller, its layers, the scenario's source, the overrides it ran with and the compiled
+    model as JSON (atcctl.io.jsonenc.scenario_to_json)."""
+
+    version: int
+    atcctl: str
+    controller: str
+    derived_from: str | None
+    layers: tuple[LayerInfo, ...]
+    path: str
+    source: str
+    overrides: tuple[Override, ...]
+    model: Mapping[str, Any]
+
+    FORMAT: ClassVar[str] = "atcctl-log"
+
+    def to_json(self) -> Json:
+        return {
+            "format": self.FORMAT,
+            "version": self.version,
+            "atcctl": self.atcctl,
+            "controller": self.controller,
+            "derived_from": self.derived_from,
+            "layers": [layer.to_json() for layer in self.layers],
+            "path": self.path,
+            "source": self.source,
+            "overrides": [o.to_json() for o in self.overrides],
+            "model": dict(self.model),
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any) -> RunHeader:
+        what = "the /atcctl/run message"
+        if F.field(doc, "format", what) != cls.FORMAT:
+            raise RecordError(f"{what}: field 'format' should be {cls.FORMAT!r}")
+        derived = F.field(doc, "derived_from", what)
+        if derived is not None and not isinstance(derived, str):
+            raise RecordError(f"{what}: field 'derived_from' should be a name or null")
+        model = F.field(doc, "model", what)
+        aircraft = model.get("aircraft", []) if isinstance(model, Mapping) else None
+        if not isinstance(aircraft, list) or not all(
+            isinstance(a, Mapping) and isinstance(a.get("name"), str) for a in aircraft
+        ):
+            raise RecordError(f"{what}: field 'model' should hold the aircraft with their names")
+        return cls(
+            version=F.integer(doc, "version", what),
+            atcctl=F.text(doc, "atcctl", what),
+            controller=F.text(doc, "controller", what),
+            derived_from=derived,
+            layers=tuple(LayerInfo.from_json(x) for x in F.items(doc, "layers", what)),
+            path=F.text(doc, "path", what),
+            source=F.text(doc, "source", what),
+            overrides=tuple(Override.from_json(x) for x in F.items(doc, "overrides", what)),
+            model=model,
+        )
+
+    @property
+    def aircraft(self) -> list[str]:
+        """The names of the model's aircraft, in order."""
+        return [str(a["name"]) for a in self.model.get("aircraft", [])]
+
+
+@dataclass(frozen=True, eq=False)
+class PlantSample:
+    """The plant at one step (an ``/atcctl/plant`` message): the aircraft present, their states
+    (n, 4) and the inputs (n, 2) held from ``t_ms`` on; NaN where not finite."""
+
+    t_ms: int
+    names: tuple[str, ...]
+    states: FloatArray
+    inputs: FloatArray
+
+    def to_json(self) -> Json:
+        return {
+            "t_ms": self.t_ms,
+            "names": list(self.names),
+            "states": finite_lists(self.states),
+            "inputs": finite_lists(self.inputs),
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any) -> PlantSample:
+        what = "an /atcctl/plant message"
+        names = F.names(doc, "names", what)
+        return cls(
+            F.integer(doc, "t_ms", what),
+            names,
+            F.array(doc, "states", what, (len(names), 4)),
+            F.array(doc, "inputs", what, (len(names), 2)),
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,6 +6,7 @@ as the one printed when the run ended.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from rich.console import Group, RenderableType
@@ -18,7 +19,7 @@ __all__ = ["compare_table", "run_summary"]
 
 
 def _km(m: float | None) -> str:
-    return "—" if m is None else f"{m / 1000:.3f} km"
+    return "—" if m is None or math.isnan(m) else f"{m / 1000:.3f} km"
 
 
 def _s(s: float | None) -> str:

@@ -30,6 +30,7 @@ from atcctl.control.controllers import (
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
+from atcctl.io.format import LogWriteError
 from atcctl.model.overrides import Override
 from atcctl.model.records import EventKind, LayerInfo, SolveStats
 from atcctl.model.results import RunMetrics
@@ -63,6 +64,7 @@ class RunResult:
     metrics: RunMetrics
     interrupted: bool
     log: Path | None
+    log_error: str | None = None  # why the log stopped being written, if it did (the run too)
 
 
 @contextmanager
@@ -165,12 +167,11 @@ class _Recorder:
             self.solves.append(stats)
             if self.log is not None:
                 self.log.solve(stats)
+                what = {"layer": rec.layer, "aircraft": names, "status": str(r.status)}
                 if rec.failed:
-                    self.log.event(
-                        rec.t_ms,
-                        EventKind.SOLVER_FAILURE,
-                        {"layer": rec.layer, "aircraft": names, "status": str(r.status)},
-                    )
+                    self.log.event(rec.t_ms, EventKind.SOLVER_FAILURE, what)
+                elif r.elastic:  # a plan that breaks a constraint: worth finding in the log
+                    self.log.event(rec.t_ms, EventKind.ELASTIC, what)
         elif isinstance(rec, PlanRecord):
             if self.log is not None:
                 self.log.plan(
@@ -247,6 +248,7 @@ def run(
 
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
     interrupted = False
+    log_error: LogWriteError | None = None
     # Whatever ends the run (the end, Ctrl-C, a failure), the log gets the metrics of what ran
     # and is closed; the SIGINT handler stays in place until then and ignores Ctrl-C while the
     # run closes, so a Ctrl-C cannot cut it.
@@ -257,23 +259,45 @@ def run(
                 interrupted = stop.asked()
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
-            if interrupted and log is not None:
-                log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": "SIGINT"})
+            except LogWriteError as e:  # a full disk: the run stops, what it logged stays
+                interrupted, log_error = True, e
+            if interrupted and log is not None and log_error is None:
+                try:
+                    log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": "SIGINT"})
+                except LogWriteError as e:
+                    log_error = e
         finally:
             stop.closing = True  # from here a Ctrl-C waits for the log to be closed
             path = rec.path()
             metrics = run_metrics(path, scenario, plant.arrival_ms, rec.solves, layers, interrupted)
             if log is not None:
                 try:
-                    for inside in metrics.intrusions:
-                        log.event(int(inside.start_s * 1000), EventKind.INTRUSION, inside.to_json())
-                    for loss in metrics.los_events:
-                        log.event(
-                            int(loss.start_s * 1000), EventKind.LOSS_OF_SEPARATION, loss.to_json()
-                        )
-                    log.metrics(metrics)
-                finally:
-                    log.close()
+                    _close_log(log, metrics)
+                except LogWriteError as e:
+                    log_error = e
     return RunResult(
-        scenario, spec, path, plant.arrival_ms, rec.solves, layers, metrics, interrupted, log_path
+        scenario,
+        spec,
+        path,
+        plant.arrival_ms,
+        rec.solves,
+        layers,
+        metrics,
+        interrupted,
+        log_path,
+        None if log_error is None else str(log_error),
     )
+
+
+def _close_log(log: LogWriter, metrics: RunMetrics) -> None:
+    """The run's findings as events, its metrics, then the footer: unless a write failed, when
+    the log ends where it was cut (its last complete chunk reads)."""
+    try:
+        if log.failed is None:
+            for inside in metrics.intrusions:
+                log.event(int(inside.start_s * 1000), EventKind.INTRUSION, inside.to_json())
+            for loss in metrics.los_events:
+                log.event(int(loss.start_s * 1000), EventKind.LOSS_OF_SEPARATION, loss.to_json())
+            log.metrics(metrics)
+    finally:
+        log.close()

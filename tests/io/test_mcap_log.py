@@ -595,3 +595,73 @@ def test_an_mcap_file_that_is_not_a_run_log(tmp_path: Path) -> None:
         writer.finish()  # type: ignore[no-untyped-call]
     with pytest.raises(LogError, match="not an atcctl run log"):
         read_log(path)
+
+
+# ---------------------------------------------------------------------------- logs from elsewhere
+
+
+def spoofed(path: Path, scenario: Scenario, messages: list[tuple[str, bytes]]) -> None:
+    """A log whose messages are these (topic, data) after a proper run record; topics that are
+    not atcctl's get channels of their own, with binary data."""
+    with LogWriter(path, scenario, "blc", None, LAYERS) as log:
+        writer = log._writer  # the same MCAP writer: the messages land among atcctl's
+        channels = dict(log._channels)
+        for topic, data in messages:
+            if topic not in channels:
+                channels[topic] = writer.register_channel(topic, "cdr", 0)
+            writer.add_message(channels[topic], 5_000_000_000, data, 5_000_000_000)
+
+
+def test_a_foreign_binary_topic_is_skipped(tmp_path: Path, scenario: Scenario) -> None:
+    path = tmp_path / "camera.mcap"
+    spoofed(path, scenario, [("/camera/image", bytes(range(256)) * 4)])
+    run = read_log(path)
+    assert run.complete and run.controller == "blc"
+
+
+@pytest.mark.parametrize(
+    ("topic", "document", "message"),
+    [
+        (
+            "/atcctl/plant",
+            {"t_ms": 5000, "states": [[0, 0, 200, 0]], "inputs": [[0, 0]]},
+            r"message \d+ on /atcctl/plant \(t = 5000 ms\): an /atcctl/plant message: no field "
+            "'names'",
+        ),
+        (
+            "/atcctl/plant",
+            {"t_ms": 5000, "names": ["AC1"], "states": [[0, 0, 200]], "inputs": [[0, 0]]},
+            r"field 'states' should be numbers of shape \(1, 4\)",
+        ),
+        ("/atcctl/solve", [1, 2], "an /atcctl/solve message: expected an object, found list"),
+        ("/atcctl/event", {"t_ms": 1, "kind": 3, "data": {}}, "field 'kind' should be a string"),
+        ("/atcctl/metrics", {"simulated_s": 1.0}, "the /atcctl/metrics message: no field"),
+    ],
+)
+def test_a_record_that_is_not_its_topics_is_named(
+    tmp_path: Path, scenario: Scenario, topic: str, document: Any, message: str
+) -> None:
+    path = tmp_path / "spoofed.mcap"
+    spoofed(path, scenario, [(topic, json.dumps(document).encode())])
+    with pytest.raises(LogError, match=message):
+        read_log(path)
+
+
+@pytest.mark.parametrize(
+    ("document", "message"),
+    [
+        ([1, 2, 3], "the /atcctl/run message: expected an object, found list"),
+        ({"format": "atcctl-log", "version": 1}, "run message: no field 'derived_from'"),
+        ({"format": "other", "version": 1}, "field 'format' should be 'atcctl-log'"),
+    ],
+)
+def test_a_run_record_that_is_not_one_is_named(tmp_path: Path, document: Any, message: str) -> None:
+    path = tmp_path / "run.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("/atcctl/run", "json", 0)
+        writer.add_message(channel, 0, json.dumps(document).encode(), 0)
+        writer.finish()  # type: ignore[no-untyped-call]
+    with pytest.raises(LogError, match=message):
+        read_log(path)

@@ -227,3 +227,27 @@ def test_ctrl_c_stops_then_interrupts_but_waits_while_the_run_closes() -> None:
         os.kill(os.getpid(), signal.SIGINT)  # while closing the log it waits
         assert stop.asked()
     assert signal.getsignal(signal.SIGINT) is before  # restored
+
+
+CLOSE_START = """
+scenario "Too close" { duration 1 min  step 10 s  separation 5 nm }
+aircraft A { position (0, 0) km  heading 90 deg   speed 200 m/s  destination (100, 0) km }
+aircraft B { position (0, 4) km  heading 90 deg   speed 200 m/s  destination (100, 4) km }
+layer sl { period 10 s;  horizon 6;  speed 200 m/s;  accel 0 m/s2;  turn ±0.5 deg/s
+           weights { destination 1e-4 }  separation on }
+controller sl-ac { layer sl }
+"""
+
+
+def test_a_solve_in_elastic_mode_is_an_event_in_the_log(tmp_path: Path) -> None:
+    """Two aircraft that start 4 km apart cannot be separated at once: the first solves need
+    elastic mode, and each such solve is an event one can find in the log."""
+    scenario = compile_scenario(CLOSE_START, "close.atc")
+    log = tmp_path / "close.mcap"
+    result = run(scenario, controller(scenario, "sl-ac"), log)
+    elastic = [s for s in result.solves if s.elastic and not s.failed]
+    assert elastic
+    logged = read_log(log)
+    events = [e for e in logged.events if e.kind == "elastic"]
+    assert [e.t_ms for e in events] == [s.t_ms for s in elastic]
+    assert events[0].data["layer"] == "sl" and events[0].data["aircraft"] == ["A", "B"]
