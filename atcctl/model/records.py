@@ -245,12 +245,7 @@ class RunHeader:
         derived = F.field(doc, "derived_from", what)
         if derived is not None and not isinstance(derived, str):
             raise RecordError(f"{what}: field 'derived_from' should be a name or null")
-        model = F.field(doc, "model", what)
-        aircraft = model.get("aircraft", []) if isinstance(model, Mapping) else None
-        if not isinstance(aircraft, list) or not all(
-            isinstance(a, Mapping) and isinstance(a.get("name"), str) for a in aircraft
-        ):
-            raise RecordError(f"{what}: field 'model' should hold the aircraft with their names")
+        model = _checked_model(F.field(doc, "model", what))
         return cls(
             version=F.integer(doc, "version", what),
             atcctl=F.text(doc, "atcctl", what),
@@ -267,6 +262,33 @@ class RunHeader:
     def aircraft(self) -> list[str]:
         """The names of the model's aircraft, in order."""
         return [str(a["name"]) for a in self.model.get("aircraft", [])]
+
+
+def _checked_model(model: Any) -> Mapping[str, Any]:
+    """The logged model, with what the readers of a log take from it (the aircraft's names,
+    starts and destinations, the areas, the separation minimum) of the right types."""
+    what = "the /atcctl/run message's model"
+    if not isinstance(model, Mapping):
+        raise RecordError(f"{what}: expected an object, found {type(model).__name__}")
+
+    def point(doc: Any, key: str, whose: str) -> None:
+        F.number(F.field(doc, key, whose), "x", f"{whose}'s {key}")
+        F.number(F.field(doc, key, whose), "y", f"{whose}'s {key}")
+
+    for a in F.items(model, "aircraft", what):
+        whose = f"{what}: aircraft {F.text(a, 'name', what + ': an aircraft')}"
+        point(a, "position", whose)
+        point(a, "destination", whose)
+    for area in F.items(model, "forbidden", what):
+        whose = f"{what}: forbidden area {F.text(area, 'name', what + ': a forbidden area')}"
+        point(area, "center", whose)
+        F.number(area, "radius_m", whose)
+    settings = F.field(model, "settings", what)
+    F.number(settings, "separation_m", f"{what}'s settings")
+    title = F.field(settings, "title", f"{what}'s settings")
+    if title is not None and not isinstance(title, str):
+        raise RecordError(f"{what}'s settings: field 'title' should be a string or null")
+    return model
 
 
 @dataclass(frozen=True, eq=False)

@@ -665,3 +665,21 @@ def test_a_run_record_that_is_not_one_is_named(tmp_path: Path, document: Any, me
         writer.finish()  # type: ignore[no-untyped-call]
     with pytest.raises(LogError, match=message):
         read_log(path)
+
+
+def test_a_model_without_what_the_readers_take_is_named(tmp_path: Path, scenario: Scenario) -> None:
+    """report and plot read the aircraft's starts and destinations, the areas and δ from the
+    logged model: a model without them is named, not a KeyError in a picture."""
+    good = tmp_path / "good.mcap"
+    write_run(good, scenario, 2)
+    header = next(json.loads(m.data) for t, _, m in messages(good) if t == "/atcctl/run")
+    del header["model"]["aircraft"][1]["destination"]
+    path = tmp_path / "bad.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("/atcctl/run", "json", 0)
+        writer.add_message(channel, 0, json.dumps(header).encode(), 0)
+        writer.finish()  # type: ignore[no-untyped-call]
+    with pytest.raises(LogError, match="model: aircraft AC2: no field 'destination'"):
+        read_log(path)
