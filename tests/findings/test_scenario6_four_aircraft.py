@@ -16,6 +16,7 @@ from __future__ import annotations
 import pytest
 
 from atcctl.model.scenario import Scenario
+from atcctl.sim.metrics import BOUNDARY_M
 from atcctl.sim.run import RunResult
 from tests.findings.variants import eq28, eq28_bound, fly, min_separation, plant_layer, variant
 
@@ -65,4 +66,5 @@ def test_no_intrusion_beyond_eq28(
 def test_no_loss_of_separation(scenario: Scenario, runs: dict[str, RunResult], name: str) -> None:
     metrics = runs[name].metrics
     assert metrics.los_events == ()
-    assert min_separation(metrics) >= scenario.settings.separation_m
+    # to the metrics' precision: blc-cpa keeps δ exactly, grazing it by 9 nm between samples
+    assert min_separation(metrics) >= scenario.settings.separation_m - BOUNDARY_M

@@ -1,8 +1,11 @@
-"""Each metric against a hand-made plant path with a known answer."""
+"""Each metric against a hand-made plant path with a known answer, and against an independent
+brute-force recomputation (tests/sim/exact.py) on hand-made and flown paths: distances to a
+millimetre, interval edges to a microsecond."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pytest
@@ -10,15 +13,20 @@ from numpy.typing import NDArray
 
 from atcctl.model import dynamics
 from atcctl.model.fuel import fuel_burned_kg
+from atcctl.model.resolve import derive_controller
+from atcctl.model.results import Intrusion, SeparationLoss
 from atcctl.model.scenario import Scenario
 from atcctl.sim.metrics import (
-    SUBSAMPLES,
+    BOUNDARY_M,
     PlantPath,
     aircraft_metrics,
     intrusions,
     run_metrics,
     separation_losses,
 )
+from atcctl.sim.run import RunResult, run
+from tests.conftest import EXAMPLES
+from tests.sim import exact
 from tests.sim.conftest import compile_scenario
 
 Array = NDArray[np.float64]
@@ -71,10 +79,12 @@ def path_of(
 R = 50_000.0
 DEPTH = 1.0
 # The chord from x = −500 m to x = 500 m (one 5 s plant step at 200 m/s along y = 0) passes
-# DEPTH inside a circle of radius R whose centre is above x = CX; CX is half a subsample off
-# the subsample grid (the worst case for the sampled arc), and both samples are outside.
-SUBSAMPLE_M = 1000.0 / SUBSAMPLES
+# DEPTH inside a circle of radius R whose centre is above x = CX; CX is half an interval off a
+# 32-point grid of the step (where sampling the arc alone errs most), both samples are outside.
+SUBSAMPLE_M = 1000.0 / 32
 CX = -500.0 + 19.5 * SUBSAMPLE_M
+MM = 1e-3  # m: distances agree to a millimetre
+US = 1e-6  # s: interval edges to a microsecond
 
 
 def grazing_path() -> tuple[PlantPath, Scenario]:
@@ -96,12 +106,11 @@ def test_a_chord_between_two_outside_samples_intrudes_by_the_known_depth() -> No
 
     (interval,) = intrusions(path, scenario)
     assert interval.subject == ("AC1", "graze")
-    assert interval.extreme_m == pytest.approx(DEPTH, abs=0.05)
+    assert interval.extreme_m == pytest.approx(DEPTH, abs=MM)
     # inside while |x − CX| < √(R² − (R − DEPTH)²); x = −1500 m + 200 m/s · t
     half = math.sqrt(R**2 - (R - DEPTH) ** 2)
-    subsample_s = 5.0 / SUBSAMPLES
-    assert interval.start_s == pytest.approx((CX - half + 1500.0) / 200.0, abs=subsample_s)
-    assert interval.end_s == pytest.approx((CX + half + 1500.0) / 200.0, abs=subsample_s)
+    assert interval.start_s == pytest.approx((CX - half + 1500.0) / 200.0, abs=US)
+    assert interval.end_s == pytest.approx((CX + half + 1500.0) / 200.0, abs=US)
     assert 5.0 < interval.start_s < interval.end_s < 10.0
 
     metrics = run_metrics(path, scenario, [None], [], [], False)
@@ -138,7 +147,12 @@ def test_a_turning_arc_between_two_outside_samples_intrudes_by_the_known_depth()
     assert (np.hypot(states[:, 0] - f[0], states[:, 1] - f[1]) > radius).all()
 
     (interval,) = intrusions(path, scenario)
-    assert interval.extreme_m == pytest.approx(depth, abs=0.05)
+    assert interval.extreme_m == pytest.approx(depth, abs=MM)
+    # |p − F|² = |CF|² + ρ² − 2ρ|CF| cos ψ, ψ = β·|t − 90 s| the angle between p − C and F − C
+    cf = rho + radius - depth
+    psi = math.acos((cf**2 + rho**2 - radius**2) / (2 * rho * cf))
+    assert interval.start_s == pytest.approx(90.0 - psi / beta, abs=US)
+    assert interval.end_s == pytest.approx(90.0 + psi / beta, abs=US)
     assert 60.0 < interval.start_s < 90.0 < interval.end_s < 120.0
 
 
@@ -159,7 +173,7 @@ def test_a_path_outside_every_area_has_no_intrusion() -> None:
 DELTA = 5 * 1852.0
 # A flies east along y = 0, B north along x = 0, both at 200 m/s, sampled every 5 s:
 # r(t) = p_A − p_B = (A0 + 200 t, B0 − 200 t), closest at t* = (B0 − A0)/400 with
-# |r| = |A0 + B0|/√2. A0, B0 put t* half a subsample off the subsample grid (the worst case).
+# |r| = |A0 + B0|/√2. A0, B0 put t* half an interval off a 32-point grid of the step.
 A0, B0 = -44_505.0, 56_526.0
 T_STAR = (B0 - A0) / 400.0
 D_MIN = abs(A0 + B0) / math.sqrt(2.0)
@@ -184,15 +198,14 @@ def test_crossing_aircraft_closest_approach_between_samples() -> None:
     assert sampled.min() > D_MIN + 20.0  # the samples alone miss the closest approach
 
     smallest, losses = separation_losses(path, DELTA)
-    assert smallest == pytest.approx(D_MIN, abs=0.05)
+    assert smallest == pytest.approx(D_MIN, abs=MM)
     (loss,) = losses
     assert loss.subject == ("A", "B")
     assert loss.extreme_m == smallest
     # |r(t)|² = D_MIN² + W² (t − t*)² = δ² at t* ± √(δ² − D_MIN²)/W
     half = math.sqrt(DELTA**2 - D_MIN**2) / W
-    subsample_s = 5.0 / SUBSAMPLES
-    assert loss.start_s == pytest.approx(T_STAR - half, abs=subsample_s)
-    assert loss.end_s == pytest.approx(T_STAR + half, abs=subsample_s)
+    assert loss.start_s == pytest.approx(T_STAR - half, abs=US)
+    assert loss.end_s == pytest.approx(T_STAR + half, abs=US)
 
 
 def test_a_loss_of_separation_that_no_sample_sees() -> None:
@@ -210,12 +223,11 @@ def test_a_loss_of_separation_that_no_sample_sees() -> None:
     sampled = np.hypot(*(path.states[:, 0, :2] - path.states[:, 1, :2]).T)
     assert sampled.min() > DELTA
     smallest, losses = separation_losses(path, DELTA)
-    assert smallest == pytest.approx(5000.0, abs=0.05)
+    assert smallest == pytest.approx(5000.0, abs=MM)
     (loss,) = losses
     half = math.sqrt(DELTA**2 - 5000.0**2) / 400.0
-    subsample_s = 60.0 / SUBSAMPLES
-    assert loss.start_s == pytest.approx(630.0 - half, abs=subsample_s)
-    assert loss.end_s == pytest.approx(630.0 + half, abs=subsample_s)
+    assert loss.start_s == pytest.approx(630.0 - half, abs=US)
+    assert loss.end_s == pytest.approx(630.0 + half, abs=US)
     assert loss.to_json() == {
         "pair": ["A", "B"],
         "start_s": loss.start_s,
@@ -233,6 +245,27 @@ def test_separation_counts_only_while_both_are_present() -> None:
     assert losses == []
     expected = math.hypot(A0 + 200 * 200.0, B0 - 200 * 200.0)
     assert smallest == pytest.approx(expected, abs=1e-6)
+
+
+@pytest.mark.parametrize(("below_mm", "counts"), [(0.5, False), (2.0, True)])
+def test_a_loss_of_separation_counts_from_a_millimetre_below_the_minimum(
+    below_mm: float, counts: bool
+) -> None:
+    """Head-on with a lateral offset just below δ, abreast between two samples: the smallest
+    separation is exact either way, the loss counts only when it is deeper than BOUNDARY_M."""
+    offset = DELTA - below_mm * 1e-3
+    times_ms = np.arange(0, 900_001, 5000, dtype=np.int64)
+    t = times_ms / 1000.0
+    path = path_of(
+        times_ms,
+        ["A", "B"],
+        straight(-150_000.0, 0.0, EAST, 200.0, t),
+        straight(101_000.0, offset, -EAST, 200.0, t),
+    )
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest == pytest.approx(offset, abs=1e-6)
+    assert [loss.extreme_m for loss in losses] == ([smallest] if counts else [])
+    assert BOUNDARY_M == 1e-3
 
 
 def test_min_separation_is_none_for_one_aircraft() -> None:
@@ -294,3 +327,145 @@ def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None
     expected_fuel = fuel_burned_kg(t[present], np.full(present.sum(), 200.0), np.zeros(8))
     assert m1.fuel_kg == pytest.approx(float(expected_fuel), rel=1e-12)
     assert 0.0 < m1.fuel_kg < m2.fuel_kg
+
+
+# --- against an exact recomputation: closed forms and brute force ----------------------------
+
+
+def assert_intervals_agree(
+    got: Sequence[Intrusion] | Sequence[SeparationLoss],
+    expected: list[tuple[float, float, float]],
+    extreme: Callable[[float], float] = lambda d: d,
+) -> None:
+    """Each interval's edges to a microsecond, its extreme to a millimetre."""
+    assert len(got) == len(expected), (got, expected)
+    for interval, (start, end, closest) in zip(got, expected, strict=True):
+        assert interval.start_s == pytest.approx(start, abs=US)
+        assert interval.end_s == pytest.approx(end, abs=US)
+        assert interval.extreme_m == pytest.approx(extreme(closest), abs=MM)
+
+
+def circling(
+    x0: float, y0: float, heading: float, speed: float, turn: float, times_s: Array
+) -> tuple[Array, Array]:
+    """States and held inputs of a constant turn, sampled from its closed form."""
+    positions = exact.circle(x0, y0, heading, speed, turn)(times_s)
+    states = np.column_stack([positions, np.full(times_s.size, speed), heading + turn * times_s])
+    return states, np.tile([0.0, turn], (times_s.size, 1))
+
+
+def test_a_collision_midway_between_two_samples_is_a_distance_of_zero() -> None:
+    """Head-on along y = 0 at 200 m/s each, meeting at 252.578125 s: between the samples at 250
+    and 255 s, and half an interval off a 32-point grid of that step (sampling alone said 31 m)."""
+    t_meet = 252.578125
+    times_ms = np.arange(0, 500_001, 5000, dtype=np.int64)
+    t = times_ms / 1000.0
+    path = path_of(
+        times_ms,
+        ["A", "B"],
+        straight(-200.0 * t_meet, 0.0, EAST, 200.0, t),
+        straight(200.0 * t_meet, 0.0, -EAST, 200.0, t),
+    )
+    sampled = np.hypot(*(path.states[:, 0, :2] - path.states[:, 1, :2]).T)
+    assert sampled.min() > 400.0
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest is not None and smallest < MM
+    # |r| = 400 m/s · |t − t_meet|
+    assert_intervals_agree(losses, [(t_meet - DELTA / 400.0, t_meet + DELTA / 400.0, 0.0)])
+
+
+def test_a_turning_aircraft_hit_between_samples_by_a_straight_one() -> None:
+    """A turns right at 0.5 deg/s; B flies straight through the point A reaches at 97.3 s, and is
+    there at the same instant, every 10 s sampled."""
+    t_hit, beta = 97.3, 0.5 * DEG
+    a = exact.circle(0.0, 0.0, EAST, 200.0, beta)
+    hit = a(np.array([t_hit]))[0]
+    heading_b = 20 * DEG
+    b0 = hit - 230.0 * t_hit * np.array([math.sin(heading_b), math.cos(heading_b)])
+    times_ms = np.arange(0, 200_001, 10_000, dtype=np.int64)
+    t = times_ms / 1000.0
+    path = path_of(
+        times_ms,
+        ["A", "B"],
+        circling(0.0, 0.0, EAST, 200.0, beta, t),
+        straight(float(b0[0]), float(b0[1]), heading_b, 230.0, t),
+    )
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest is not None and smallest < MM
+    b = exact.straight_line(float(b0[0]), float(b0[1]), heading_b, 230.0)
+    reference, expected = exact.separation(lambda s: a(s) - b(s), t, DELTA, 430.0)
+    assert reference < MM
+    assert_intervals_agree(losses, expected)
+    assert expected[0][0] < t_hit < expected[0][1]
+
+
+def test_two_turning_aircraft_agree_with_brute_force() -> None:
+    """Two constant turns, one left, one right, sampled every 20 s, pass 2.6 km apart."""
+    times_ms = np.arange(0, 400_001, 20_000, dtype=np.int64)
+    t = times_ms / 1000.0
+    a = (0.0, 0.0, EAST, 200.0, 0.4 * DEG)
+    b = (60_000.0, -2_600.0, -EAST, 220.0, -0.3 * DEG)
+    path = path_of(times_ms, ["A", "B"], circling(*a, t), circling(*b, t))
+    ca, cb = exact.circle(*a), exact.circle(*b)
+    reference, expected = exact.separation(lambda s: ca(s) - cb(s), t, DELTA, 420.0)
+    smallest, losses = separation_losses(path, DELTA)
+    assert smallest == pytest.approx(reference, abs=MM)
+    assert 100.0 < reference < DELTA
+    assert_intervals_agree(losses, expected)
+
+
+def test_an_intrusion_by_a_turning_arc_agrees_with_brute_force() -> None:
+    """A constant turn through a circle, sampled every 30 s, both in and out between samples."""
+    v, beta = 200.0, 0.8 * DEG
+    centre = exact.circle(0.0, 0.0, NORTH, v, beta)(np.array([100.0]))[0] + [3000.0, 0.0]
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 0 deg  speed 200 m/s"
+        "  destination (0, -100) km }",
+        f"forbidden F {{ center ({centre[0]}, {centre[1]}) m  radius 8 km }}",
+    )
+    times_ms = np.arange(0, 300_001, 30_000, dtype=np.int64)
+    t = times_ms / 1000.0
+    path = path_of(times_ms, ["AC1"], circling(0.0, 0.0, NORTH, v, beta, t))
+    arc = exact.circle(0.0, 0.0, NORTH, v, beta)
+    _, expected = exact.separation(lambda s: arc(s) - centre, t, 8000.0, v)
+    got = intrusions(path, scenario)
+    assert len(expected) == 1 and expected[0][2] < 8000.0 - 4000.0
+    assert_intervals_agree(got, expected, lambda d: 8000.0 - d)
+
+
+def shortened_run(example: str, duration: str, minutes: int, name: str) -> RunResult:
+    source = (EXAMPLES / example).read_text()
+    assert duration in source
+    scenario = compile_scenario(
+        source.replace(duration, f"{duration.split()[0]}    {minutes} min", 1), example
+    )
+    spec = derive_controller(scenario, name)
+    assert spec is not None
+    return run(scenario, spec)
+
+
+@pytest.mark.parametrize(
+    ("example", "duration", "minutes", "name"),
+    [
+        # the collision (AC3-AC4 at 0 m) and two more losses, intrusions at 326-390 s
+        ("scenario6_four_aircraft.atc", "duration    45 min", 9, "sl-dc"),
+        # a loss of separation at 329-371 s
+        ("head_on.atc", "duration    15 min", 12, "blc"),
+    ],
+)
+def test_flown_paths_agree_with_brute_force(
+    example: str, duration: str, minutes: int, name: str
+) -> None:
+    result = shortened_run(example, duration, minutes, name)
+    metrics = result.metrics
+    reference = exact.metrics(result.path, result.scenario, BOUNDARY_M)
+
+    assert metrics.min_separation_m is not None and reference.smallest is not None
+    assert metrics.min_separation_m == pytest.approx(reference.smallest, abs=MM)
+    assert [x.subject for x in metrics.los_events] == [x[0] for x in reference.losses]
+    assert_intervals_agree(metrics.los_events, [x[1:] for x in reference.losses])
+    assert [x.subject for x in metrics.intrusions] == [x[0] for x in reference.intrusions]
+    assert_intervals_agree(metrics.intrusions, [x[1:] for x in reference.intrusions])
+    if example == "scenario6_four_aircraft.atc":
+        assert metrics.min_separation_m < MM  # AC3 and AC4 collide
+        assert len(metrics.los_events) == 3 and len(metrics.intrusions) == 8
