@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from typer.testing import CliRunner, Result
 
 from atcctl.cli import app
 from atcctl.io.mcap_log import read_log
+from atcctl.model.records import EventKind
 from tests.conftest import EXAMPLES
 
 runner = CliRunner()
@@ -127,9 +129,12 @@ def test_run_json_has_the_documented_shape(head_on_json: tuple[Result, Path]) ->
         assert layer["solves"] > 0 and layer["max_s"] <= layer["total_s"]
     assert compute["total_s"] == pytest.approx(sum(x["total_s"] for x in compute["layers"]))
     # the run ends at the instant of the last arrival; at an instant the solves run before the
-    # plant step that sees an arrival: global solves every 30 s, each aircraft's every 10 s
-    arrivals_ms = [round(a["arrival_time_s"] * 1000) for a in r["aircraft"]]
-    assert all(t % 5000 == 0 for t in arrivals_ms)
+    # plant step that sees an arrival: global solves every 30 s, each aircraft's every 10 s. The
+    # plant sees an arrival at the first 5 s sample after the crossing that arrival_time_s gives.
+    arrivals_ms = [math.ceil(a["arrival_time_s"] / 5.0) * 5000 for a in r["aircraft"]]
+    logged = [e.t_ms for e in read_log(log).events if e.kind == EventKind.ARRIVAL]
+    assert sorted(logged) == sorted(arrivals_ms)
+    assert max(arrivals_ms) == round(r["simulated_s"] * 1000)
     expected = [max(arrivals_ms) // 30_000 + 1, sum(t // 10_000 + 1 for t in arrivals_ms)]
     assert [x["solves"] for x in compute["layers"]] == expected
 

@@ -2,8 +2,8 @@
 
 The plant path is the sequence of plant samples: times (T,), states (T, n, 4) and the inputs held
 from each sample to the next (T, n, 2), NaN where an aircraft is absent (it has arrived). Between
-samples the path is the exact arc of the held inputs, so intrusion and closest approach are
-computed on the continuous path, refined on the arcs (atcctl/sim/arcs.py), not only at the
+samples the path is the exact arc of the held inputs, so intrusion, closest approach and arrival
+are computed on the continuous path, refined on the arcs (atcctl/sim/arcs.py), not only at the
 samples.
 """
 
@@ -101,6 +101,25 @@ def separation_losses(
     return smallest, sorted(losses, key=lambda x: (x.start_s, x.subject))
 
 
+def arrival_s(path: PlantPath, j: int, destination: Array, radius_m: float, t_ms: int) -> float:
+    """The instant aircraft j came within ``radius_m`` of its destination: the first crossing on
+    the arc into its arrival sample ``t_ms`` (the first sample within the radius, at which the
+    plant stops flying it), or that sample's time if the arc does not come closer before it."""
+    k = int(np.searchsorted(path.times_ms, t_ms))
+    present = path.present[:, j]
+    if k == 0 or k >= path.times_ms.size or path.times_ms[k] != t_ms:
+        return t_ms / 1000.0
+    if not (present[k - 1] and present[k]):
+        return t_ms / 1000.0
+    span = slice(k - 1, k + 1)
+    track = Track.of(path.times_ms[span], path.states[span, j], path.inputs[span, j])
+    rel = arcs.to_point(track, destination)
+    within = arcs.inside(rel, radius_m)
+    if within.rows.size == 0 or rel.dt_s[within.rows[0]] == 0:
+        return t_ms / 1000.0
+    return float(rel.start_s[within.rows[0]] + within.entry[0])
+
+
 def aircraft_metrics(
     path: PlantPath, scenario: Scenario, arrival_ms: Sequence[int | None]
 ) -> list[AircraftMetrics]:
@@ -120,11 +139,11 @@ def aircraft_metrics(
             accel = path.inputs[present, j, 0]
             fuel = float(fuel_burned_kg(times, path.states[present, j, 2], accel))
         arrived = arrival_ms[j]
-        out.append(
-            AircraftMetrics(
-                a.name, length, final, None if arrived is None else arrived / 1000.0, fuel
-            )
-        )
+        arrival = None
+        if arrived is not None:
+            destination = np.array([a.destination.x, a.destination.y])
+            arrival = arrival_s(path, j, destination, scenario.settings.arrival_m, arrived)
+        out.append(AircraftMetrics(a.name, length, final, arrival, fuel))
     return out
 
 

@@ -8,7 +8,7 @@ circle) for hand-made paths, or the plant's own exact arcs between its samples (
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,20 +145,33 @@ def separation(
     return smallest, out
 
 
+def first_within(r: Curve, t0: float, t1: float, radius: float) -> float:
+    """The first instant in [t0, t1] at which ‖r‖ ≤ radius (inside at t1)."""
+    fine = np.linspace(t0, t1, FINE + 1)
+    first = int(np.argmax(_distance(r, fine) <= radius))
+    if first == 0:
+        return t0
+    return _zoom_crossing(r, float(fine[first - 1]), float(fine[first]), radius)
+
+
 Interval = tuple[tuple[str, str], float, float, float]  # subject, start, end, extreme
 
 
 @dataclass(frozen=True)
 class Reference:
     """The metrics of a plant path recomputed: the smallest separation, the losses of separation
-    (their smallest distance) and the intrusions (their depth), each sorted by (start, subject)."""
+    (their smallest distance) and the intrusions (their depth), each sorted by (start, subject),
+    and the arrival times."""
 
     smallest: float | None
     losses: list[Interval]
     intrusions: list[Interval]
+    arrivals: list[float | None]
 
 
-def metrics(path: PlantPath, scenario: Scenario, boundary: float) -> Reference:
+def metrics(
+    path: PlantPath, scenario: Scenario, arrival_ms: Sequence[int | None], boundary: float
+) -> Reference:
     """Every figure the metrics compute on the continuous path, recomputed on ``path``; an
     interval counts when it passes the boundary by more than ``boundary``."""
     names, present = path.names, path.present
@@ -188,8 +201,19 @@ def metrics(path: PlantPath, scenario: Scenario, boundary: float) -> Reference:
             for start, end, d in found:
                 if area.radius_m - d > boundary:
                     intrusions.append(((names[j], area.name), start, end, area.radius_m - d))
+    arrivals: list[float | None] = []
+    for j, (aircraft, arrived) in enumerate(zip(scenario.aircraft, arrival_ms, strict=True)):
+        if arrived is None:
+            arrivals.append(None)
+            continue
+        k = int(np.searchsorted(path.times_ms, arrived))
+        destination = np.array([aircraft.destination.x, aircraft.destination.y])
+        r = from_point(curves[j], destination)
+        radius = scenario.settings.arrival_m
+        arrivals.append(first_within(r, times_s[max(k - 1, 0)], times_s[k], radius))
     return Reference(
         smallest,
         sorted(losses, key=lambda x: (x[1], x[0])),
         sorted(intrusions, key=lambda x: (x[1], x[0])),
+        arrivals,
     )

@@ -1,6 +1,6 @@
 """Each metric against a hand-made plant path with a known answer, and against an independent
 brute-force recomputation (tests/sim/exact.py) on hand-made and flown paths: distances to a
-millimetre, interval edges to a microsecond."""
+millimetre, interval edges and arrival times to a microsecond."""
 
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ DEPTH = 1.0
 SUBSAMPLE_M = 1000.0 / 32
 CX = -500.0 + 19.5 * SUBSAMPLE_M
 MM = 1e-3  # m: distances agree to a millimetre
-US = 1e-6  # s: interval edges to a microsecond
+US = 1e-6  # s: interval edges and arrivals to a microsecond
 
 
 def grazing_path() -> tuple[PlantPath, Scenario]:
@@ -318,7 +318,8 @@ def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None
     path = path_of(times_ms, ["AC1", "AC2"], a1, a2)
     m1, m2 = aircraft_metrics(path, scenario, [35_000, None])
     assert m1.name == "AC1" and m2.name == "AC2"
-    assert m1.arrival_time_s == 35.0 and m2.arrival_time_s is None
+    # the plant's arrival sample is at 35 s; 11.5 km − 5 km = 6.5 km at 200 m/s: inside at 32.5 s
+    assert m1.arrival_time_s == pytest.approx(32.5, abs=1e-6) and m2.arrival_time_s is None
     assert m1.path_length_m == pytest.approx(7000.0, rel=1e-12)  # only while present
     assert m2.path_length_m == pytest.approx(12_000.0, rel=1e-12)
     assert m1.final_distance_m == pytest.approx(4500.0, rel=1e-12)
@@ -449,7 +450,7 @@ def shortened_run(example: str, duration: str, minutes: int, name: str) -> RunRe
     [
         # the collision (AC3-AC4 at 0 m) and two more losses, intrusions at 326-390 s
         ("scenario6_four_aircraft.atc", "duration    45 min", 9, "sl-dc"),
-        # a loss of separation at 329-371 s
+        # a loss of separation at 329-371 s and both arrivals (between 675 and 680 s)
         ("head_on.atc", "duration    15 min", 12, "blc"),
     ],
 )
@@ -458,7 +459,7 @@ def test_flown_paths_agree_with_brute_force(
 ) -> None:
     result = shortened_run(example, duration, minutes, name)
     metrics = result.metrics
-    reference = exact.metrics(result.path, result.scenario, BOUNDARY_M)
+    reference = exact.metrics(result.path, result.scenario, result.arrival_ms, BOUNDARY_M)
 
     assert metrics.min_separation_m is not None and reference.smallest is not None
     assert metrics.min_separation_m == pytest.approx(reference.smallest, abs=MM)
@@ -466,6 +467,19 @@ def test_flown_paths_agree_with_brute_force(
     assert_intervals_agree(metrics.los_events, [x[1:] for x in reference.losses])
     assert [x.subject for x in metrics.intrusions] == [x[0] for x in reference.intrusions]
     assert_intervals_agree(metrics.intrusions, [x[1:] for x in reference.intrusions])
+    step_s = result.scenario.settings.step_s
+    for m, expected, sample_ms in zip(
+        metrics.aircraft, reference.arrivals, result.arrival_ms, strict=True
+    ):
+        got = m.arrival_time_s
+        if got is None or expected is None or sample_ms is None:
+            assert got is None and expected is None and sample_ms is None
+            continue
+        assert got == pytest.approx(expected, abs=US)
+        # before the plant's arrival sample, within its last step
+        assert sample_ms / 1000.0 - step_s < got <= sample_ms / 1000.0
     if example == "scenario6_four_aircraft.atc":
         assert metrics.min_separation_m < MM  # AC3 and AC4 collide
         assert len(metrics.los_events) == 3 and len(metrics.intrusions) == 8
+    else:
+        assert all(m.arrival_time_s is not None for m in metrics.aircraft)

@@ -165,7 +165,8 @@ def test_a_run_removes_arrived_aircraft_and_ends_when_all_have_arrived() -> None
     k35 = int(np.flatnonzero(path.times_ms == 35_000)[0])
     assert path.present[: k35 + 1, 0].all() and not path.present[k35 + 1 :, 0].any()
     assert path.present[:, 1].all()
+    # the plant stops them at those samples; the metrics report when they crossed the radius
     arrivals = [a.arrival_time_s for a in result.metrics.aircraft]
-    assert arrivals == [35.0, 85.0]
+    assert arrivals == [pytest.approx(32.5, abs=1e-6), pytest.approx(82.5, abs=1e-6)]
     assert result.metrics.simulated_s == 85.0
     assert all(a.final_distance_m <= 5 * KM for a in result.metrics.aircraft)
