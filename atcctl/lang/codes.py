@@ -161,8 +161,13 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         _E,
         "a value out of its domain",
         "Periods, steps, durations, radii, separations, speeds and tolerances must be "
-        "positive; horizons and counts positive whole numbers; weights non-negative; times "
-        "whole milliseconds (the scheduler's clock is exact).",
+        "positive; horizons and counts positive whole numbers (at most 10⁹); weights "
+        "non-negative; times whole milliseconds (the scheduler's clock is exact). Numbers "
+        "must be finite and below 10³⁰⁰, and a quantity, once in SI units, at most 10⁹ m for "
+        "lengths, 10⁹ s for times, 10⁶ m/s for speeds, 10⁶ m/s2, 10⁶ rad and 10⁶ rad/s: far "
+        "beyond any scenario, and within what the design rules can compute with (they square "
+        "speed × period and sums of lengths). A larger value is almost always a wrong exponent "
+        "or unit.",
     ),
     CodeInfo(
         "E113",

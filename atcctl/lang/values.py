@@ -19,12 +19,27 @@ from atcctl.diagnostics import Span, did_you_mean
 from atcctl.lang import ast
 from atcctl.lang.schema import SCHEMAS, Key, ValueKind, article
 from atcctl.model.scenario import Range, Vec2
-from atcctl.units import EXAMPLES, UNITS
+from atcctl.units import EXAMPLES, UNITS, Dimension
 
 # The shapes of value for which a kind takes only that one shape (ranges and switches take two).
 V = TypeVar("V", ast.Number, ast.Vector, ast.Word)
 
 MAX_MILLISECONDS = 10**12  # about 31 years: beyond any scenario, far below float precision loss
+
+# The largest magnitude of a quantity in SI units, after unit conversion, and how messages say it.
+# Far beyond any scenario, and small enough that the design rules' arithmetic (squares of
+# speed × period, sums of lengths) stays far from overflow: 10⁹ m squared is 10¹⁸.
+MAX_SI: Mapping[Dimension, tuple[float, str]] = MappingProxyType(
+    {
+        Dimension.LENGTH: (1e9, "10⁹ m (1,000,000 km)"),
+        Dimension.TIME: (1e9, "10⁹ s (about 31 years)"),
+        Dimension.ANGLE: (1e6, "10⁶ rad"),
+        Dimension.SPEED: (1e6, "10⁶ m/s (1,000 km/s)"),
+        Dimension.ACCELERATION: (1e6, "10⁶ m/s2"),
+        Dimension.TURN_RATE: (1e6, "10⁶ rad/s"),
+    }
+)
+MAX_COUNT = 10**9  # horizons, counts, iterations: E203 refuses far smaller ones with its reason
 
 
 @dataclass(frozen=True)
@@ -139,10 +154,12 @@ class Values:
         num = None if found is None else self._plain_number(*found)
         if found is None or num is None:
             return None
-        if not float(num.value).is_integer() or num.value < 1:
+        if not float(num.value).is_integer() or num.value < 1 or num.value > MAX_COUNT:
             self.report.error(
                 "E112",
-                f"'{key}' in {self.owner} must be a positive whole number, found {num.text}",
+                f"'{key}' in {self.owner} must be a positive whole number"
+                + (f" up to {MAX_COUNT:,}" if num.value > MAX_COUNT else "")
+                + f", found {num.text}",
                 num.span,
                 f"e.g. {found[0].example}",
             )
@@ -350,7 +367,18 @@ class Values:
                 f"use {article(str(dim))} unit: {EXAMPLES[dim]}",
             )
             return None
-        return u.to_si(num.value)
+        si = u.to_si(num.value)
+        limit, said = MAX_SI[dim]
+        if not abs(si) <= limit:
+            self.report.error(
+                "E112",
+                f"'{spec.name}' in {self.owner}: {num.text} {unit} is beyond the largest "
+                f"{dim} atcctl handles, {said}",
+                num.span,
+                f"check the exponent and the unit: e.g. {spec.example}",
+            )
+            return None
+        return si
 
     def _vector(self, spec: Key, v: ast.Vector) -> Vec2 | None:
         if v.unit is not None and (v.x.unit is not None or v.y.unit is not None):

@@ -132,3 +132,47 @@ def test_an_accessor_of_the_wrong_kind_is_a_programming_error() -> None:
     v, _ = read("aircraft", "heading 90 deg")
     with pytest.raises(AssertionError):
         v.range("heading")
+
+
+@pytest.mark.parametrize(
+    ("kind", "text", "accessor"),
+    [
+        ("forbidden", "radius 1e160 m", "quantity"),  # issue 11: squared in eq. 28, overflowed
+        ("scenario", "separation 1e299 nm", "quantity"),  # finite as written, not in metres
+        ("layer", "speed 1e299 m/s", "range"),
+        ("layer", "speed 100 .. 1e7 m/s", "range"),  # a range's end
+        ("aircraft", "position (1e299, 0) nm", "vector"),  # a vector's coordinate
+        ("layer", "separation 2e9 m", "switch"),  # a switch's length
+        ("layer", "turn -1e7 .. 1 rad/s", "range"),
+    ],
+)
+def test_a_value_beyond_the_largest_magnitude_is_e112(kind: str, text: str, accessor: str) -> None:
+    v, c = read(kind, text)
+    key = text.split()[0]
+    got: object
+    if accessor == "quantity":
+        got = v.quantity(key, Bound.POSITIVE)
+    elif accessor == "range":
+        got = v.range(key)
+    elif accessor == "vector":
+        got = v.vector(key)
+    else:
+        got = v.switch(key)
+    assert got is None
+    assert codes(c) == ["E112"]
+    assert "is beyond the largest" in c.diagnostics[0].message
+
+
+def test_the_largest_magnitudes_themselves_are_allowed() -> None:
+    v, c = read("layer", "separation 1000000 km  speed 0 .. 1e6 m/s  turn ±1e6 rad/s")
+    assert v.switch("separation") == Switch(True, 1e9)
+    assert v.range("speed") == Range(0.0, 1e6)
+    assert v.range("turn") == Range(-1e6, 1e6)
+    assert c.diagnostics == []
+
+
+def test_a_count_beyond_a_billion_is_e112() -> None:
+    v, c = read("layer", "horizon 1e299")
+    assert v.count("horizon") is None
+    assert codes(c) == ["E112"]
+    assert "positive whole number up to 1,000,000,000, found 1e299" in c.diagnostics[0].message
