@@ -74,7 +74,7 @@ def lint(
     """Check scenario files: syntax, units, names and the thesis's design rules.
 
     Exit status: 0 when no file has errors (warnings are allowed), 1 when any has, 2 for usage
-    errors such as a missing file.
+    errors such as a missing file, 3 for an internal error (a bug: please report it).
     """
     from atcctl.cli_lint import lint_files
 

@@ -15,6 +15,7 @@ if TYPE_CHECKING:
 EXIT_OK = 0
 EXIT_ERRORS = 1
 EXIT_USAGE = 2
+EXIT_INTERNAL = 3  # atcctl itself failed on a file (a bug): never the status of a finding
 EXIT_INTERRUPTED = 130  # as a shell reports a command ended by SIGINT
 
 
@@ -35,6 +36,13 @@ def fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
 
     err.print(f"[bold red]error[/bold red]: {escape(message)}")
     return typer.Exit(code)
+
+
+def internal_error(path: object, exc: BaseException) -> str:
+    """The one line that reports an exception atcctl raised on a file (with ``fail``, and
+    ``EXIT_INTERNAL``): the file, the exception's type and its message."""
+    message = " ".join(str(exc).split()) or "(no message)"
+    return f"internal error, please report: {path}: {type(exc).__name__}: {message}"
 
 
 def ensure_directory(path: Path, what: str, err: Console) -> None:

@@ -14,6 +14,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from atcctl.check import check_file
 from atcctl.cli_common import (
     EXIT_ERRORS,
+    EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OK,
     check_file_target,
@@ -21,6 +22,7 @@ from atcctl.cli_common import (
     consoles,
     ensure_directory,
     fail,
+    internal_error,
 )
 from atcctl.diagnostics import summary_line
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
@@ -36,11 +38,14 @@ from atcctl.sim.run import RunResult, run
 
 
 def _load(path: Path, err: Console) -> Scenario:
-    """The compiled scenario, or the file's diagnostics and exit 1 (2 when unreadable)."""
+    """The compiled scenario, or the file's diagnostics and exit 1 (2 when unreadable, 3 when
+    checking it failed: a bug)."""
     try:
         report = check_file(path)
     except OSError as e:
         raise fail(err, f"cannot read '{path}': {e.strerror or e}") from None
+    except Exception as e:
+        raise fail(err, internal_error(path, e), EXIT_INTERNAL) from None
     if report.scenario is None:
         for d in report.diagnostics:
             err.print(render(d, {report.path: report.source}))

@@ -5,21 +5,24 @@ atcctl.sweep."""
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from atcctl.check import check_source
+from atcctl.check import FileReport, check_source
 from atcctl.cli_common import (
     EXIT_ERRORS,
+    EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_OK,
     consoles,
     ensure_directory,
     fail,
+    internal_error,
 )
 from atcctl.diagnostics import summary_line
 from atcctl.lang.source import read_source
@@ -34,6 +37,19 @@ from atcctl.model.grid import (
 from atcctl.model.resolve import derive_controller, no_such_controller
 from atcctl.report.render import render
 from atcctl.sweep import sweep
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from atcctl.model.overrides import Override
+
+
+def _check(source: str, file: Path, overrides: Sequence[Override], err: Console) -> FileReport:
+    """The file checked with ``overrides``; exit 3 when checking it fails (a bug)."""
+    try:
+        return check_source(source, str(file), overrides)
+    except Exception as e:
+        raise fail(err, internal_error(file, e), EXIT_INTERNAL) from None
 
 
 def sweep_grid(
@@ -58,7 +74,7 @@ def sweep_grid(
         raise fail(err, str(e)) from None
     if jobs < 1:
         raise fail(err, f"--jobs must be at least 1, found {jobs}")
-    base = check_source(source, str(file))
+    base = _check(source, file, (), err)
     if base.scenario is None:
         for d in base.diagnostics:
             err.print(render(d, {base.path: base.source}))
@@ -74,7 +90,7 @@ def sweep_grid(
     # Every point is checked before any runs: a bad value is reported at once, with its place.
     bad = False
     for point in grid(axes):
-        report = check_source(source, str(file), point.overrides)
+        report = _check(source, file, point.overrides, err)
         errors = [d for d in report.diagnostics if d.is_error]
         if errors:
             bad = True

@@ -11,6 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from atcctl.cli import app
+from atcctl.diagnostics import Diagnostic
+from atcctl.model.scenario import Scenario
 from tests.conftest import EXAMPLES
 
 runner = CliRunner()
@@ -93,6 +95,89 @@ def test_line_endings_and_unicode_separators(tmp_path: Path) -> None:
         assert result.exit_code == 1
         assert f"{f}:3:67" in result.output
         assert "3 | layer L {" in result.output
+
+
+# Issue 11's reproducers: values finite as written, too large once in SI units, that overflowed
+# the design rules' arithmetic (a traceback and exit 1, like a finding).
+HUGE = [
+    ("scenario1_static.atc", "radius 50 km }", "radius 1e160 m }", "'radius' in forbidden area"),
+    ("head_on.atc", "separation  5 nm", "separation  1e299 nm", "'separation' in scenario"),
+    ("head_on.atc", "speed 200 m/s;", "speed 1e299 m/s;", "'speed' in layer rough"),
+]
+
+
+@pytest.mark.parametrize(("example", "old", "new", "owner"), HUGE)
+def test_values_too_large_for_the_rules_are_e112_not_a_crash(
+    example: str, old: str, new: str, owner: str, tmp_path: Path
+) -> None:
+    f = tmp_path / example
+    text = (EXAMPLES / example).read_text(encoding="utf-8")
+    assert old in text
+    f.write_text(text.replace(old, new, 1))
+    result = runner.invoke(app, ["lint", str(f)])
+    assert result.exit_code == 1, result.output
+    assert isinstance(result.exception, SystemExit)  # an exit, not an exception caught
+    assert f"error[E112]: {owner}" in result.output
+    assert "is beyond the largest" in result.output
+
+
+def _crash_on(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
+    """Make the design rules raise on files called ``name``, as a bug in a rule would."""
+    from atcctl.lint import lint_scenario as real
+
+    def lint_scenario(scenario: Scenario) -> list[Diagnostic]:
+        if Path(scenario.path).name == name:
+            raise OverflowError(34, "Numerical result out of range")
+        return real(scenario)
+
+    monkeypatch.setattr("atcctl.check.lint_scenario", lint_scenario)
+
+
+def test_an_internal_error_has_its_own_exit_code_and_the_other_files_are_checked(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    _crash_on(monkeypatch, "crash.atc")
+    crash = tmp_path / "crash.atc"
+    crash.write_text((EXAMPLES / "head_on.atc").read_text(encoding="utf-8"))
+    broken = CORPUS / "E102_unknown_setting.atc"
+    result = runner.invoke(app, ["lint", str(crash), str(broken), str(EXAMPLES / "head_on.atc")])
+    assert result.exit_code == 3
+    assert result.stderr == (
+        f"error: internal error, please report: {crash}: OverflowError: "
+        "(34, 'Numerical result out of range')\n"
+    )
+    assert "error[E102]" in result.stdout  # the files after it were checked
+    assert "2 files checked: 1 error" in result.stdout
+    as_json = runner.invoke(app, ["lint", "--format", "json", str(crash), str(broken)])
+    assert as_json.exit_code == 3
+    data = json.loads(as_json.stdout)
+    assert [f["path"] for f in data["files"]] == [str(broken)]
+    assert data["internal_errors"] == [
+        {
+            "path": str(crash),
+            "error": f"internal error, please report: {crash}: OverflowError: "
+            "(34, 'Numerical result out of range')",
+        }
+    ]
+
+
+def test_run_compare_and_sweep_report_an_internal_error_with_exit_3(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    _crash_on(monkeypatch, "crash.atc")
+    crash = tmp_path / "crash.atc"
+    crash.write_text((EXAMPLES / "head_on.atc").read_text(encoding="utf-8"))
+    for args in (
+        ["run", str(crash)],
+        ["compare", str(crash), "--controllers", "blc"],
+        ["sweep", str(crash), "-c", "blc", "--set", "rough.period=60"],
+    ):
+        result = runner.invoke(app, [*args, "--out", str(tmp_path / "out")])
+        assert result.exit_code == 3, (args, result.output)
+        assert result.stderr.startswith(
+            f"error: internal error, please report: {crash}: OverflowError:"
+        ), args
+        assert not (tmp_path / "out").exists()
 
 
 def test_output_of_a_garbage_file_is_capped(tmp_path: Path) -> None:
