@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
+from atcctl.diagnostics import CodeInfo, Diagnostic, capped, sort_key
 from atcctl.lang.codes import LANG_CODES
 from atcctl.lang.compile import Override, compile_source
 from atcctl.lang.source import read_source
@@ -23,11 +23,12 @@ class FileReport:
 
     @property
     def errors(self) -> int:
-        return sum(d.is_error for d in self.diagnostics)
+        """Errors found, with those not listed (``Diagnostic.more``)."""
+        return sum(d.count for d in self.diagnostics if d.is_error)
 
     @property
     def warnings(self) -> int:
-        return len(self.diagnostics) - self.errors
+        return sum(d.count for d in self.diagnostics) - self.errors
 
 
 def check_source(source: str, path: str, overrides: Sequence[Override] = ()) -> FileReport:
@@ -39,7 +40,8 @@ def check_source(source: str, path: str, overrides: Sequence[Override] = ()) -> 
         diagnostics += lint_scenario(scenario)
         if any(d.is_error for d in diagnostics):
             scenario = None
-    return FileReport(path, source, tuple(sorted(diagnostics, key=sort_key)), scenario)
+    listed = sorted(capped(diagnostics), key=sort_key)
+    return FileReport(path, source, tuple(listed), scenario)
 
 
 def check_file(path: Path | str) -> FileReport:

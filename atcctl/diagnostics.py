@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
@@ -51,13 +51,21 @@ class Diagnostic:
     span: Span | None
     hint: str | None = None
     notes: tuple[str, ...] = field(default=())
+    # Findings of this code in this file that this one stands for and that are not listed (a
+    # file's diagnostics of one code are capped: :class:`Capped`); a note says how many.
+    more: int = 0
 
     @property
     def is_error(self) -> bool:
         return self.severity is Severity.ERROR
 
+    @property
+    def count(self) -> int:
+        """How many findings this diagnostic stands for: itself and those not listed."""
+        return 1 + self.more
+
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "code": self.code,
             "severity": str(self.severity),
             "message": self.message,
@@ -65,6 +73,9 @@ class Diagnostic:
             "hint": self.hint,
             "notes": list(self.notes),
         }
+        if self.more:
+            out["more"] = self.more
+        return out
 
 
 @dataclass(frozen=True)
@@ -76,6 +87,56 @@ class CodeInfo:
     severity: Severity
     summary: str
     explanation: str
+
+
+MAX_PER_CODE = 50  # diagnostics of one code listed per file; the rest are counted
+
+
+class Capped:
+    """A file's diagnostics, at most ``limit`` of each code: past that they are only counted, and
+    the first of them stands for the rest (its ``more``, and a note that says how many). So a file
+    of 200,000 '}' costs the memory and output of a short one. A single diagnostic past the
+    limit is listed as itself: a summary never stands for just one."""
+
+    def __init__(self, limit: int = MAX_PER_CODE) -> None:
+        self.limit = limit
+        self._listed: list[Diagnostic] = []
+        self._per_code: dict[str, int] = {}
+        self._past: dict[str, tuple[Diagnostic, int]] = {}  # code: the first past the limit, count
+
+    def append(self, d: Diagnostic) -> None:
+        n = self._per_code.get(d.code, 0)
+        if n < self.limit and not d.more:
+            self._per_code[d.code] = n + 1
+            self._listed.append(d)
+            return
+        first, count = self._past.get(d.code, (d, 0))
+        self._past[d.code] = (first, count + d.count)
+
+    def extend(self, diagnostics: Iterable[Diagnostic]) -> None:
+        for d in diagnostics:
+            self.append(d)
+
+    def listed(self) -> list[Diagnostic]:
+        """The diagnostics kept, in the order they came, then one per code that was capped."""
+        out = list(self._listed)
+        for first, count in self._past.values():
+            if count == 1:
+                out.append(first)
+                continue
+            notes = first.notes[:-1] if first.more else first.notes  # a summary summarised again
+            note = (
+                f"and {count - 1:,} more {first.code} like it in this file, not listed "
+                f"(atcctl lists at most {self.limit} of one code per file)"
+            )
+            out.append(replace(first, notes=(*notes, note), more=count - 1))
+        return out
+
+
+def capped(diagnostics: Iterable[Diagnostic], limit: int = MAX_PER_CODE) -> list[Diagnostic]:
+    sink = Capped(limit)
+    sink.extend(diagnostics)
+    return sink.listed()
 
 
 def sort_key(d: Diagnostic) -> tuple[str, int, int, str]:
@@ -91,6 +152,6 @@ def did_you_mean(word: str, candidates: Iterable[str]) -> str | None:
 
 
 def summary_line(diagnostics: Sequence[Diagnostic]) -> str:
-    errors = sum(d.is_error for d in diagnostics)
-    warnings = len(diagnostics) - errors
+    errors = sum(d.count for d in diagnostics if d.is_error)
+    warnings = sum(d.count for d in diagnostics) - errors
     return f"{errors} error{'s' * (errors != 1)}, {warnings} warning{'s' * (warnings != 1)}"

@@ -181,13 +181,36 @@ def test_run_compare_and_sweep_report_an_internal_error_with_exit_3(
 
 
 def test_output_of_a_garbage_file_is_capped(tmp_path: Path) -> None:
+    # 50 diagnostics of one code are listed; the 51st stands for the rest, and the counts stay.
     f = tmp_path / "braces.atc"
     f.write_text("}" * 5000)
     result = runner.invoke(app, ["lint", str(f)])
     assert result.exit_code == 1
-    assert result.output.count("error[E003]") == 100
-    assert "4900 more diagnostics not shown" in result.output
+    assert result.output.count("error[E003]") == 51
+    assert "note: and 4,949 more E003 like it in this file, not listed" in result.output
+    assert "1 file checked: 5000 errors, 0 warnings" in result.output
     assert len(result.output) < 200_000
+
+
+def test_at_most_100_diagnostics_are_drawn_per_file(tmp_path: Path) -> None:
+    f = tmp_path / "garbage.atc"
+    f.write_text("aircraft A { 5 }\n" * 60 + "}" * 60)  # 51 E001 listed, 51 E003
+    result = runner.invoke(app, ["lint", str(f)])
+    assert result.exit_code == 1
+    assert "2 more diagnostics not shown" in result.output
+
+
+def test_json_of_a_garbage_file_is_capped(tmp_path: Path) -> None:
+    f = tmp_path / "braces.atc"
+    f.write_text("}" * 200_000)
+    result = runner.invoke(app, ["lint", "--format", "json", str(f)])
+    assert result.exit_code == 1
+    data = json.loads(result.output)
+    [file] = data["files"]
+    assert (file["errors"], data["errors"], len(file["diagnostics"])) == (200_000, 200_000, 51)
+    assert file["diagnostics"][-1]["more"] == 199_949
+    assert "more" not in file["diagnostics"][0]
+    assert len(result.output) < 100_000
 
 
 def modules_after(*args: str) -> set[str]:

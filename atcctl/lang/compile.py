@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from atcctl.diagnostics import Diagnostic, Span, did_you_mean, sort_key
+from atcctl.diagnostics import Diagnostic, Span, capped, did_you_mean, sort_key
 from atcctl.lang import ast
 from atcctl.lang.blocks import aircraft, forbidden, layers, scenario_settings
 from atcctl.lang.controllers import controller
@@ -44,7 +44,7 @@ def compile_source(source: str, path: str, overrides: Sequence[Override] = ()) -
     parsed = parse(source, path)
     c = Collector(overrides=tuple(overrides))
     scenario = _compile(path, source, parsed, c)
-    diagnostics = _dedupe(parsed.diagnostics + c.diagnostics)
+    diagnostics = capped(_dedupe(parsed.diagnostics + c.diagnostics))
     failed = any(d.is_error for d in diagnostics)
     return CompileResult(None if failed else scenario, diagnostics, c.override_sources)
 

@@ -19,13 +19,18 @@ from pathlib import Path
 
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+from lark.lexer import BasicLexer, LexerState
+from lark.utils import TextSlice
 
-from atcctl.diagnostics import Diagnostic, Severity, Span, did_you_mean
+from atcctl.diagnostics import Capped, Diagnostic, Severity, Span, did_you_mean
 from atcctl.lang import ast
 from atcctl.lang.schema import ALL_KEYS, BLOCK_EXAMPLES, BLOCK_KINDS, SCHEMAS
 from atcctl.units import UNITS
 
 MAX_LEXICAL_ERRORS = 50
+# Braces nest at most this deep in a block (the language needs two: layer L { weights { … } });
+# deeper, the block is not parsed: building its tree would exhaust Python's recursion.
+MAX_NESTING = 32
 
 _VALUE_START = {"NUMBER", "LPAR", "PLUSMINUS", "LBRACE"}
 
@@ -45,6 +50,13 @@ def _lark() -> Lark:
     return Lark(_grammar_text(), parser="lalr", lexer="basic", maybe_placeholders=True)
 
 
+@functools.cache
+def _lexer() -> BasicLexer:
+    # Lark's own lex() builds a lexer on each call; this one is built once and driven directly,
+    # so that lexing can go on after a bad character.
+    return BasicLexer(_lark().lexer_conf)
+
+
 @dataclass
 class ParseResult:
     blocks: list[ast.Block] = field(default_factory=list)
@@ -55,16 +67,22 @@ class ParseResult:
 
 def parse(source: str, path: str) -> ParseResult:
     result = ParseResult()
-    tokens = _lex(source, path, result.diagnostics)
-    for chunk in _split_blocks(tokens, path, result.diagnostics):
+    # Capped as they come: a garbage file's 200,000 diagnostics are counted, not kept.
+    diagnostics = Capped()
+    tokens = _lex(source, path, diagnostics)
+    for chunk in _split_blocks(tokens, path, diagnostics):
         kind = str(chunk[0]) if chunk[0].type == "NAME" else ""
         name = str(chunk[1]) if len(chunk) > 1 and chunk[1].type in ("NAME", "STRING") else ""
-        block, error = _parse_block(_mark_bogus_units(chunk), path)
+        error = _too_deep(chunk, path)
+        block = None
+        if error is None:
+            block, error = _parse_block(_mark_bogus_units(chunk), path)
         if error is not None:
-            result.diagnostics.append(error)
+            diagnostics.append(error)
             result.broken.add((kind, name))
         if block is not None:
             result.blocks.append(block)
+    result.diagnostics = diagnostics.listed()
     return result
 
 
@@ -75,16 +93,31 @@ def _span(tok: Token, path: str) -> Span:
     return Span(path, tok.line or 1, tok.column or 1, tok.end_line or 1, tok.end_column or 1)
 
 
-def _lex(source: str, path: str, diagnostics: list[Diagnostic]) -> list[Token]:
-    """Tokens of the whole file; a bad character is reported, blanked out, and lexing restarts."""
-    text = source
-    for _ in range(MAX_LEXICAL_ERRORS):
+def _lex(source: str, path: str, diagnostics: Capped) -> list[Token]:
+    """Tokens of the whole file, in one pass: a bad character is reported and stepped over (an
+    unterminated title is repaired), and lexing goes on from there, never from the start."""
+    lexer = _lexer()
+    state = LexerState(TextSlice.cast_from(source))
+    tokens: list[Token] = []
+    errors = 0
+    while True:
         try:
-            return list(_lark().lex(text))
+            tokens.extend(lexer.lex(state, None))
+            return tokens
         except UnexpectedCharacters as e:
-            pos = int(e.pos_in_stream or 0)
+            if errors == MAX_LEXICAL_ERRORS:
+                break
+            errors += 1
+            text = state.text.text
+            pos = state.line_ctr.char_pos
             diagnostics.append(_lexical_error(text, pos, e.line, e.column, path))
-            text = _repair(text, pos)
+            if text[pos] == '"':
+                # The repair rewrites the rest of the line; the position (and so every line and
+                # column) stays, and lexing resumes at the quote.
+                state = LexerState(TextSlice.cast_from(_repair(text, pos)), state.line_ctr)
+            else:
+                # As if it were a space: step over it (it is never a newline, which lexes).
+                state.line_ctr.feed(text[pos], test_newline=False)
     diagnostics.append(
         Diagnostic(
             "E004",
@@ -202,9 +235,7 @@ def _describe(tok: Token) -> str:
     return f"'{tok}'"
 
 
-def _split_blocks(
-    tokens: Sequence[Token], path: str, diagnostics: list[Diagnostic]
-) -> Iterator[list[Token]]:
+def _split_blocks(tokens: Sequence[Token], path: str, diagnostics: Capped) -> Iterator[list[Token]]:
     n = len(tokens)
     i = 0
     while i < n:
@@ -302,6 +333,25 @@ def _split_blocks(
             chunk.append(_virtual("RBRACE", "}", chunk[-1]))
         yield chunk
         i = k
+
+
+def _too_deep(chunk: Sequence[Token], path: str) -> Diagnostic | None:
+    depth = 0
+    for t in chunk:
+        if t.type == "LBRACE":
+            depth += 1
+            if depth > MAX_NESTING:
+                return Diagnostic(
+                    "E001",
+                    Severity.ERROR,
+                    f"'{{' nested more than {MAX_NESTING} deep in {chunk[0]} "
+                    f"{chunk[1] if len(chunk) > 1 else ''}".rstrip(),
+                    _span(t, path),
+                    "settings blocks nest one level, e.g. layer L { weights { destination 1 } }",
+                )
+        elif t.type == "RBRACE":
+            depth -= 1
+    return None
 
 
 def _looks_like_block(tokens: Sequence[Token], i: int) -> bool:
