@@ -32,7 +32,7 @@ from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
-from atcctl.sim.run import RunResult, run
+from atcctl.sim.run import RunResult, SolveOutOfMemory, run
 
 
 def _load(path: Path, err: Console) -> Scenario:
@@ -98,7 +98,10 @@ def _run_one(
                     f"{p.active} flying",
                 )
 
-        return run(scenario, spec, out, progress)
+        try:
+            return run(scenario, spec, out, progress)
+        except SolveOutOfMemory as e:  # the run has closed its log with what ran
+            raise fail(err, str(e), EXIT_ERRORS) from None
 
 
 def _default_log(directory: Path, scenario_path: Path, controller: str) -> Path:

@@ -10,7 +10,7 @@ W240 feedback with wider local bounds, E250 an uninstalled QP backend (docs/lang
 from __future__ import annotations
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
-from atcctl.lint import detail, feedback, geometry, sampling, separation, solver, structure
+from atcctl.lint import detail, feedback, geometry, sampling, separation, size, solver, structure
 from atcctl.lint.rule import Rule
 from atcctl.model.scenario import Scenario
 
@@ -22,6 +22,7 @@ RULES: tuple[Rule, ...] = (
     *separation.RULES,
     *feedback.RULES,
     *solver.RULES,
+    *size.RULES,
 )
 
 RULE_INFOS: tuple[CodeInfo, ...] = tuple(rule.info for rule in RULES)

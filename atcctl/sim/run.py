@@ -1,7 +1,8 @@
 """One run: a scenario, a controller, the scheduler and the plant, logged as it goes.
 
-An interrupted run (Ctrl-C) or a solver that fails keeps everything logged until then: the log is
-always closed with the metrics of what ran. docs/architecture.md walks through the steps.
+An interrupted run (Ctrl-C), a solver that fails or a solve that runs out of memory keeps
+everything logged until then: the log is always closed with the metrics of what ran.
+docs/architecture.md walks through the steps.
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ if TYPE_CHECKING:
 from atcctl.model.overrides import Override
 from atcctl.model.records import EventKind, LayerInfo, SolveStats
 from atcctl.model.results import RunMetrics
-from atcctl.model.scenario import Controller, Scenario
+from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
+from atcctl.model.size import layer_size
 from atcctl.sim.metrics import PlantPath, run_metrics
 from atcctl.sim.plant import Plant
 from atcctl.sim.scheduler import Priority, Scheduler
@@ -50,6 +52,38 @@ class Progress:
     solves: int
     worst_margin: float  # largest solve time / period so far
     active: int
+
+
+class SolveOutOfMemory(Exception):
+    """A solve ran out of memory (a MemoryError in Python: numpy, or a backend that reports it);
+    raised once the log is closed with what ran. A backend that aborts on a native allocation
+    failure cannot be caught: lint's E261 is the guard against that."""
+
+    def __init__(self, layer: str, t_ms: int, estimate: str, log: Path | None) -> None:
+        self.layer, self.t_ms, self.estimate, self.log = layer, t_ms, estimate, log
+        kept = "; the log keeps what ran" if log is not None else ""
+        super().__init__(
+            f"out of memory solving layer {layer} at t = {t_ms / 1000:g} s "
+            f"(estimated {estimate}){kept}"
+        )
+
+
+def _estimate(scenario: Scenario, spec: Controller, layer: Layer) -> str:
+    size = layer_size(scenario, spec, layer)
+    return "no estimate" if size is None else size.summary()
+
+
+def _solving_layer(spec: Controller, kind: str) -> Layer | None:
+    """The layer an event of ``kind`` solves (the setpoint event solves none)."""
+    if isinstance(spec, BiLevel):
+        return {"global": spec.global_layer, "local": spec.local_layer}.get(kind)
+    return spec.layer if kind == "local" else None
+
+
+@dataclass
+class _OutOfMemory:
+    layer: Layer | None = None
+    t_ms: int = 0
 
 
 @dataclass(frozen=True)
@@ -212,12 +246,24 @@ def run(
     end_ms = scenario.settings.duration_cap_ms
     step_ms = scenario.settings.step_ms
     periods = {layer.key: layer.period_s for layer in layers}
+    oom = _OutOfMemory()
 
-    def controller_event(callback: Callable[[int, Plant], list[Record]]) -> Callable[[int], None]:
+    def controller_event(
+        callback: Callable[[int, Plant], list[Record]], kind: str
+    ) -> Callable[[int], None]:
         def fire(t_ms: int) -> None:
             if t_ms >= end_ms:
                 return
-            for r in callback(t_ms, plant):
+            try:
+                records = callback(t_ms, plant)
+            except MemoryError:
+                # Remember where, and stop: leaving the handler drops the traceback and with it
+                # the failed solve's arrays, so that the metrics and the log can still be written.
+                oom.layer, oom.t_ms = _solving_layer(spec, kind), t_ms
+                records = []
+            if oom.layer is not None:
+                return
+            for r in records:
                 rec.record(r)
                 if isinstance(r, SolveRecord):
                     period = periods[(r.layer, str(r.role))]
@@ -229,7 +275,7 @@ def run(
         scheduler.every(
             event.period_ms,
             _PRIORITY[event.kind],
-            controller_event(event.callback),
+            controller_event(event.callback, event.kind),
             name=event.kind,
         )
 
@@ -253,12 +299,16 @@ def run(
     with _sigint_stops() as stop:
         try:
             try:
-                scheduler.run(end_ms, stop=lambda: stop.asked() or not plant.active.any())
-                interrupted = stop.asked()
+                scheduler.run(
+                    end_ms,
+                    stop=lambda: stop.asked() or oom.layer is not None or not plant.active.any(),
+                )
+                interrupted = stop.asked() or oom.layer is not None
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
             if interrupted and log is not None:
-                log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": "SIGINT"})
+                reason = "out of memory" if oom.layer is not None else "SIGINT"
+                log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": reason})
         finally:
             stop.closing = True  # from here a Ctrl-C waits for the log to be closed
             path = rec.path()
@@ -274,6 +324,10 @@ def run(
                     log.metrics(metrics)
                 finally:
                     log.close()
+    if oom.layer is not None:
+        raise SolveOutOfMemory(
+            oom.layer.name, oom.t_ms, _estimate(scenario, spec, oom.layer), log_path
+        )
     return RunResult(
         scenario, spec, path, plant.arrival_ms, rec.solves, layers, metrics, interrupted, log_path
     )
