@@ -91,7 +91,16 @@ def describe(size: ProblemSize) -> str:
     )
 
 
+FIXED_COST_S = 0.05
+"""Below this a solve's time is mostly its fixed cost: only a longer period helps."""
+
+
 def _hint(size: ProblemSize, layer: str) -> str:
+    if size.seconds < FIXED_COST_S:
+        return (
+            f"lengthen the period of layer {layer} to at least {_seconds(size.seconds)}: a "
+            "solve takes milliseconds whatever its size"
+        )
     fixes = [f"shorten the horizon of layer {layer} (a longer period keeps the look-ahead)"]
     if size.pair_rows:
         fixes.append("plan fewer aircraft together (separation off in a local layer)")

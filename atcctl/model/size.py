@@ -94,6 +94,7 @@ class ProblemSize:
     circle_rows: int
     pair_rows: int  # separation rows at the samples and, with closest_approach, between them
     nnz_p: int  # P as built: both triangles
+    nnz_p_upper: int  # its upper triangle with the diagonal, as the backends take it
     nnz_a: int
     nnz_g: int
     fill: int  # entries of the dense per-step blocks separation adds to the factorization
@@ -106,7 +107,7 @@ class ProblemSize:
         """The KKT matrix [P Aᵀ Gᵀ; A · ·; G · ·]: P's upper triangle, A, G, and a diagonal
         entry per variable and per row (the backends regularize it)."""
         return (
-            (self.nnz_p + self._p_diagonal) // 2
+            self.nnz_p_upper
             + self.nnz_a
             + self.nnz_g
             + self.variables
@@ -121,10 +122,6 @@ class ProblemSize:
             f"{gib:.3g} GiB for {self.aircraft:,} aircraft × {self.steps:,} steps, "
             f"{self.inequality_rows:,} rows after pruning"
         )
-
-    @property
-    def _p_diagonal(self) -> int:
-        return min(self.nnz_p, self.variables)
 
 
 def steps_in_reach(gap: float, speed: float, period_s: float, horizon: int) -> int:
@@ -252,8 +249,11 @@ def problem_size(
     # P: each aircraft's input block at step 0, the dense (state, input) blocks of the dynamics'
     # curvature at steps 1..N−1, and the terminal norm's 2×2 where it is not inside one
     nnz_p = n * (nf * nf + (big_n - 1) * (4 + nf) ** 2) if nf else 0
+    nnz_p_upper = n * (nf * (nf + 1) + (big_n - 1) * (4 + nf) * (5 + nf)) // 2 if nf else 0
     if layer.weights.destination > 0:
-        nnz_p += 4 * sum(1 for ac in group if nf == 0 or _terminal_at_end(ac, layer))
+        alone = sum(1 for ac in group if nf == 0 or _terminal_at_end(ac, layer))
+        nnz_p += 4 * alone
+        nnz_p_upper += 3 * alone
 
     m = len(areas)
     qps = 1 if layer.sqp.mode is SqpMode.RTI else min(QPS_PER_SOLVE, layer.sqp.max_iterations)
@@ -269,6 +269,7 @@ def problem_size(
         circle_rows=circle_rows,
         pair_rows=pair_rows,
         nnz_p=nnz_p,
+        nnz_p_upper=nnz_p_upper,
         nnz_a=nnz_a,
         nnz_g=nnz_g,
         fill=fill,
