@@ -168,15 +168,13 @@ def _terminal_at_end(ac: Aircraft, layer: Layer) -> bool:
 
 def _separation_fill(first_steps: Sequence[int], horizon: int) -> int:
     """Σ over steps of (2·a_k)², a_k the aircraft with a pair row at step k (the pair rows of an
-    aircraft start at its first step and go on to N)."""
-    per_step = [0] * (horizon + 2)
-    for first in first_steps:
-        if first <= horizon:
-            per_step[first] += 1
-    fill = active = 0
-    for k in range(1, horizon + 1):
-        active += per_step[k]
-        fill += (2 * active) ** 2
+    aircraft start at its first step and go on to N). a_k changes only at the aircraft's first
+    steps, so the sum is taken piecewise: linear in the aircraft, whatever the horizon."""
+    starts = sorted(f for f in first_steps if f <= horizon)
+    ends = [*starts[1:], horizon + 1] if starts else []
+    fill = 0
+    for active, (start, end) in enumerate(zip(starts, ends, strict=True), 1):
+        fill += (end - start) * (2 * active) ** 2
     return fill
 
 
@@ -290,18 +288,16 @@ def problem_size(
 
 def _setpoint_rows(controller: BiLevel, aircraft: int) -> int:
     """A bi-level controller's local layer at its first solve: each aircraft's next `count`
-    setpoints that fall on a local step within its horizon (and within the global plan)."""
+    setpoints (of those the global plan has) that fall on a local step within its horizon.
+    Setpoint m is at m·c_s, on a local step when c_d divides it: every q-th one, q = c_d /
+    gcd(c_s, c_d). Counted, not enumerated: lint stays linear in the file's size."""
     sp, local, glob = controller.setpoints, controller.local_layer, controller.global_layer
     if sp.every_ms <= 0 or local.period_ms <= 0:
         return 0
     planned = glob.horizon * glob.period_ms // sp.every_ms  # setpoints in a global plan
-    on_steps = sum(
-        1
-        for m in range(1, min(sp.count, planned) + 1)
-        if (m * sp.every_ms) % local.period_ms == 0
-        and m * sp.every_ms // local.period_ms <= local.horizon
-    )
-    return aircraft * on_steps
+    within = local.horizon * local.period_ms // sp.every_ms  # m·c_s ≤ N_d·c_d
+    q = local.period_ms // math.gcd(sp.every_ms, local.period_ms)
+    return aircraft * (min(sp.count, planned, within) // q)
 
 
 def layer_size(scenario: Scenario, controller: Controller, layer: Layer) -> ProblemSize | None:
