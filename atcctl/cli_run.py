@@ -35,7 +35,7 @@ from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
-from atcctl.sim.run import RunResult, run
+from atcctl.sim.run import RunResult, SolveOutOfMemory, run
 
 
 def _load(path: Path, err: Console) -> Scenario:
@@ -110,6 +110,8 @@ def _run_one(
             raise fail(err, str(e)) from None
         except LogWriteError as e:  # before the first step: nothing ran
             raise fail(err, f"{e}; nothing ran", EXIT_ERRORS) from None
+        except SolveOutOfMemory as e:  # the run has closed its log with what ran
+            raise fail(err, str(e), EXIT_ERRORS) from None
 
 
 def _log_failed(err: Console, result: RunResult) -> typer.Exit:
