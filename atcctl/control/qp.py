@@ -96,6 +96,11 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
         warnings.simplefilter("ignore")  # a failed solve is reported through the result
         try:
             solution = qpsolvers.solve_problem(problem, solver=backend.name, **backend.settings)
+        except MemoryError:
+            # Not a failed solve: the fallback backend would try the same size again, and a
+            # native one (Clarabel, Rust) aborts the process when it cannot allocate. The run
+            # ends cleanly on it instead (atcctl/sim/run.py).
+            raise
         except Exception:
             return QpResult(
                 False,

@@ -669,3 +669,20 @@ def test_known_but_missing_backend_says_how_to_install_it() -> None:
         pytest.skip("every registered backend is installed")
     with pytest.raises(QpBackendError, match=rf"pip install qpsolvers\[{missing[0]}\]"):
         check_backend(missing[0])
+
+
+def test_a_backend_out_of_memory_is_not_a_failed_qp(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A MemoryError is not a QP the fallback could solve (a native fallback would abort the
+    process trying): it reaches the run, which ends cleanly on it."""
+    import qpsolvers
+
+    calls: list[str] = []
+
+    def out_of_memory(*args: object, solver: str = "", **kwargs: object) -> None:
+        calls.append(solver)
+        raise MemoryError("Unable to allocate 7.70 GiB for an array")
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", out_of_memory)
+    with pytest.raises(MemoryError):
+        sqp.solve(straight_flight())
+    assert calls == [DEFAULT_BACKEND]
