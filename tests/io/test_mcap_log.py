@@ -647,6 +647,16 @@ def test_a_record_that_is_not_its_topics_is_named(
         read_log(path)
 
 
+def only_a_run_message(path: Path, document: Any) -> None:
+    """An MCAP file whose one message is ``document`` on /atcctl/run."""
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("/atcctl/run", "json", 0)
+        writer.add_message(channel, 0, json.dumps(document).encode(), 0)
+        writer.finish()  # type: ignore[no-untyped-call]
+
+
 @pytest.mark.parametrize(
     ("document", "message"),
     [
@@ -657,12 +667,7 @@ def test_a_record_that_is_not_its_topics_is_named(
 )
 def test_a_run_record_that_is_not_one_is_named(tmp_path: Path, document: Any, message: str) -> None:
     path = tmp_path / "run.mcap"
-    with open(path, "wb") as f:
-        writer = Writer(f)
-        writer.start()
-        channel = writer.register_channel("/atcctl/run", "json", 0)
-        writer.add_message(channel, 0, json.dumps(document).encode(), 0)
-        writer.finish()  # type: ignore[no-untyped-call]
+    only_a_run_message(path, document)
     with pytest.raises(LogError, match=message):
         read_log(path)
 
@@ -675,11 +680,6 @@ def test_a_model_without_what_the_readers_take_is_named(tmp_path: Path, scenario
     header = next(json.loads(m.data) for t, _, m in messages(good) if t == "/atcctl/run")
     del header["model"]["aircraft"][1]["destination"]
     path = tmp_path / "bad.mcap"
-    with open(path, "wb") as f:
-        writer = Writer(f)
-        writer.start()
-        channel = writer.register_channel("/atcctl/run", "json", 0)
-        writer.add_message(channel, 0, json.dumps(header).encode(), 0)
-        writer.finish()  # type: ignore[no-untyped-call]
+    only_a_run_message(path, header)
     with pytest.raises(LogError, match="model: aircraft AC2: no field 'destination'"):
         read_log(path)
