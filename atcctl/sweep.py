@@ -25,7 +25,7 @@ from typing import Any, cast
 from atcctl.check import check_source
 from atcctl.model.grid import REFERENCE, Axis, Point, PointResult, SweepResult, grid
 from atcctl.model.resolve import derive_controller
-from atcctl.model.results import ResultDocument, reduction_against
+from atcctl.model.results import ResultDocument, with_reduction
 from atcctl.sim.run import on_sigint, run
 
 
@@ -212,7 +212,7 @@ def sweep(
         r = results[p.index]
         ref = references.get(keys[p.index] or "")
         if r.result is not None and ref is not None and ref.result is not None:
-            reduced = replace(r.result, reduction_vs_sl_ac=reduction_against(ref.result, r.result))
+            reduced = with_reduction(r.result, ref.result)
             r = replace(r, result=reduced)
             if controller == REFERENCE and ref.point == p:  # SL-AC's sweep: its own reference
                 references[keys[p.index] or ""] = r

@@ -40,17 +40,27 @@ from mcap.reader import make_reader
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 
-# Measured wall time, not behaviour: dropped before comparing.
+# Measured wall and CPU time, not behaviour: dropped before comparing.
 TIMING_KEYS = frozenset(
     {
         "build_time_s",
         "solve_time_s",
         "total_time_s",
+        "build_cpu_s",
+        "solve_cpu_s",
+        "total_cpu_s",
         "total_s",
         "mean_s",
         "max_s",
+        "cpu_total_s",
+        "cpu_mean_s",
+        "cpu_max_s",
         "realtime_margin",
         "reduction_vs_sl_ac",
+        "reduction_vs_sl_ac_wall",
+        "compute_runs",
+        "compute_median",
+        "reduction_runs",
     }
 )
 # Paths differ between the two trees' temporary directories.

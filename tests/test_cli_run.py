@@ -157,8 +157,11 @@ def test_compare_derives_sl_ac_and_gives_the_reduction(short_file: Path, tmp_pat
     assert (blc["controller"], blc["derived"]) == ("blc", False)
     assert (sl_ac["controller"], sl_ac["derived"], sl_ac["derived_from"]) == ("sl-ac", True, "blc")
     assert sl_ac["reduction_vs_sl_ac"] == 0.0
-    t_ac, t_blc = sl_ac["compute"]["total_s"], blc["compute"]["total_s"]
+    # eq. 29 on CPU time, the wall-time figure beside it
+    t_ac, t_blc = sl_ac["compute"]["cpu_total_s"], blc["compute"]["cpu_total_s"]
     assert blc["reduction_vs_sl_ac"] == pytest.approx((t_ac - t_blc) / t_ac)
+    t_ac, t_blc = sl_ac["compute"]["total_s"], blc["compute"]["total_s"]
+    assert blc["reduction_vs_sl_ac_wall"] == pytest.approx((t_ac - t_blc) / t_ac)
     # eq. 27: the global layer at the local period with the global look-ahead, N = 8 · 30 / 10
     (layer,) = sl_ac["compute"]["layers"]
     assert (layer["role"], layer["period_s"], layer["horizon"]) == ("single", 10.0, 24)

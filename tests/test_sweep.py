@@ -113,11 +113,12 @@ def test_sweep_runs_the_grid_and_the_sl_ac_reference(tmp_path: Path) -> None:
     assert len(result.references) == 1
     (ref,) = result.references.values()
     assert ref.result is not None and ref.result.controller == "sl-ac"
-    t_ac = ref.result.metrics.compute.total_s
+    t_ac, cpu_ac = ref.result.metrics.compute.total_s, ref.result.metrics.compute.cpu_total_s
     for r in result.points:
         assert r.result is not None
-        expected = (t_ac - r.result.metrics.compute.total_s) / t_ac
-        assert r.result.reduction_vs_sl_ac == pytest.approx(expected)
+        c = r.result.metrics.compute
+        assert r.result.reduction_vs_sl_ac == pytest.approx((cpu_ac - c.cpu_total_s) / cpu_ac)
+        assert r.result.reduction_vs_sl_ac_wall == pytest.approx((t_ac - c.total_s) / t_ac)
     assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 3
 
 
@@ -129,7 +130,7 @@ def test_a_sweep_of_sl_ac_is_its_own_reference() -> None:
     (ref,) = result.references.values()
     assert first is not None and second is not None and ref.result is not None
     assert first.reduction_vs_sl_ac == 0.0 and ref.result == first
-    t0, t1 = first.metrics.compute.total_s, second.metrics.compute.total_s
+    t0, t1 = first.metrics.compute.cpu_total_s, second.metrics.compute.cpu_total_s
     assert second.reduction_vs_sl_ac == pytest.approx((t0 - t1) / t0)
 
 

@@ -66,7 +66,8 @@ class QpResult:
     z: Array  # inequality multipliers (≥ 0)
     z_box: Array  # bound multipliers: > 0 at an upper bound, < 0 at a lower one
     backend: str
-    solve_time: float
+    solve_time: float  # s, wall
+    solve_cpu_time: float  # s, CPU time of the calling thread (the backend runs in it)
 
 
 def _solve_with(backend: Backend, qp: Qp) -> QpResult:
@@ -92,6 +93,10 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
         ub if backend.native_bounds else None,
     )
     start = time.perf_counter()
+    # The backends (piqp, Clarabel) solve synchronously in this thread and BLAS is single-
+    # threaded (atcctl/__init__.py), so the thread's CPU time is the solve's whole CPU cost;
+    # unlike the process's, it leaves out other threads' (a progress bar's) work.
+    start_cpu = time.thread_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a failed solve is reported through the result
         try:
@@ -110,14 +115,23 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
                 np.zeros(n),
                 backend.name,
                 time.perf_counter() - start,
+                time.thread_time() - start_cpu,
             )
     elapsed = time.perf_counter() - start
+    elapsed_cpu = time.thread_time() - start_cpu
     found = (
         bool(solution.found) and solution.x is not None and bool(np.all(np.isfinite(solution.x)))
     )
     if not found:
         return QpResult(
-            False, np.zeros(n), np.zeros(0), np.zeros(0), np.zeros(n), backend.name, elapsed
+            False,
+            np.zeros(n),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros(n),
+            backend.name,
+            elapsed,
+            elapsed_cpu,
         )
     x = np.asarray(solution.x, dtype=float)
     y = np.asarray(solution.y if solution.y is not None else np.zeros(qp.b.shape[0]), dtype=float)
@@ -135,7 +149,7 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
         z_box = np.zeros(n)
         z_box[upper] += z_all[m : m + upper.size]
         z_box[lower] -= z_all[m + upper.size :]
-    return QpResult(True, x, y, z, z_box, backend.name, elapsed)
+    return QpResult(True, x, y, z, z_box, backend.name, elapsed, elapsed_cpu)
 
 
 def solve_qp(qp: Qp, backend: str, fallback: str | None = None) -> QpResult:
@@ -154,4 +168,5 @@ def solve_qp(qp: Qp, backend: str, fallback: str | None = None) -> QpResult:
         second.z_box,
         second.backend,
         result.solve_time + second.solve_time,
+        result.solve_cpu_time + second.solve_cpu_time,
     )

@@ -69,6 +69,13 @@ class SqpResult:
     build_time: float  # s, assembling QPs
     solve_time: float  # s, inside the QP backend
     total_time: float  # s, the whole solve
+    # The same three as CPU time of the solving thread (time.thread_time): the solve and its QP
+    # backends run in the calling thread and BLAS is single-threaded (atcctl/__init__.py), so
+    # this is the solve's whole CPU cost, and unlike wall time it does not grow when other
+    # processes share the cores.
+    build_cpu_time: float
+    solve_cpu_time: float
+    total_cpu_time: float
     elastic: bool  # some QP needed elastic mode
     backend: str
     costates: Array  # (n, N, 4): multipliers of the dynamics, to warm-start the next solve
@@ -129,11 +136,19 @@ def solve(
     best = first
     total = first.total_time
     build, solve_t, iterations = first.build_time, first.solve_time, first.iterations
+    total_cpu, build_cpu, solve_cpu = (
+        first.total_cpu_time,
+        first.build_cpu_time,
+        first.solve_cpu_time,
+    )
     for alternative in _alternatives(ocp, first)[: opts.restarts]:
         trial = _solve_once(ocp, alternative, opts, None)
         total += trial.total_time
         build += trial.build_time
         solve_t += trial.solve_time
+        total_cpu += trial.total_cpu_time
+        build_cpu += trial.build_cpu_time
+        solve_cpu += trial.solve_cpu_time
         iterations += trial.iterations
         if (trial.violation, trial.objective) < (best.violation, best.objective):
             best = trial
@@ -144,6 +159,9 @@ def solve(
         total_time=total,
         build_time=build,
         solve_time=solve_t,
+        total_cpu_time=total_cpu,
+        build_cpu_time=build_cpu,
+        solve_cpu_time=solve_cpu,
         iterations=iterations,
         elastic=True,
     )
@@ -181,6 +199,7 @@ def _solve_once(
     ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
 ) -> SqpResult:
     start = time.perf_counter()
+    start_cpu = time.thread_time()
     inputs = ocp.clip(guess if guess is not None else initial_guess(ocp))
     states = ocp.rollout(inputs)
     shape = (ocp.n_aircraft, ocp.horizon, 4)
@@ -194,6 +213,7 @@ def _solve_once(
     rho = 1.0  # merit penalty, raised to exceed the inequality multipliers
     elastic = False
     build_time = solve_time = 0.0
+    build_cpu = solve_cpu = 0.0
     iterations = 0
     kkt = float("inf")
     backend = opts.qp
@@ -206,19 +226,23 @@ def _solve_once(
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
     while iterations < limit:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if in_elastic else None)
         build_time += time.perf_counter() - t0
+        build_cpu += time.thread_time() - c0
         res = solve_qp(qp, opts.qp, opts.fallback)
         solve_time += res.solve_time
+        solve_cpu += res.solve_cpu_time
         if not res.found and not in_elastic:
             elastic = True
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             qp = builder.build(inputs, states, lam, ELASTIC_PENALTY)
             build_time += time.perf_counter() - t0
+            build_cpu += time.thread_time() - c0
             res = solve_qp(qp, opts.qp, opts.fallback)
             solve_time += res.solve_time
+            solve_cpu += res.solve_cpu_time
         iterations += 1
         if not res.found:
             status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
@@ -307,6 +331,9 @@ def _solve_once(
         build_time=build_time,
         solve_time=solve_time,
         total_time=time.perf_counter() - start,
+        build_cpu_time=build_cpu,
+        solve_cpu_time=solve_cpu,
+        total_cpu_time=time.thread_time() - start_cpu,
         elastic=elastic,
         backend=backend,
         costates=lam,

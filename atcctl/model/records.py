@@ -108,8 +108,9 @@ class LayerInfo:
 
 @dataclass(frozen=True)
 class SolveStats:
-    """One solve of one layer for a group of aircraft (an ``/atcctl/solve`` message). Times are
-    wall-clock seconds; objective, violation and kkt may be NaN."""
+    """One solve of one layer for a group of aircraft (an ``/atcctl/solve`` message). The
+    ``*_time_s`` are wall-clock seconds, the ``*_cpu_s`` CPU seconds of the solving thread (NaN
+    in a log written before they were measured); objective, violation and kkt may be NaN."""
 
     t_ms: int
     layer: str
@@ -126,6 +127,10 @@ class SolveStats:
     elastic: bool
     backend: str | None  # None: not logged
     failed: bool  # the SQP gave no usable plan: the shifted previous plan was applied
+    # Last and with a default, so that records built without them (older code, tests) still are.
+    build_cpu_s: float = float("nan")
+    solve_cpu_s: float = float("nan")
+    total_cpu_s: float = float("nan")
 
     FLOATS: ClassVar[tuple[str, ...]] = (
         "objective",
@@ -134,6 +139,9 @@ class SolveStats:
         "build_time_s",
         "solve_time_s",
         "total_time_s",
+        "build_cpu_s",
+        "solve_cpu_s",
+        "total_cpu_s",
     )
 
     @property
@@ -151,6 +159,9 @@ class SolveStats:
             "build_time_s": self.build_time_s,
             "solve_time_s": self.solve_time_s,
             "total_time_s": self.total_time_s,
+            "build_cpu_s": self.build_cpu_s,
+            "solve_cpu_s": self.solve_cpu_s,
+            "total_cpu_s": self.total_cpu_s,
             "elastic": self.elastic,
             "backend": self.backend,
             "failed": self.failed,

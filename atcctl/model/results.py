@@ -6,7 +6,9 @@ atcctl/model/records.py; what is measured is in docs/control.md ("Metrics").
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
@@ -25,11 +27,22 @@ __all__ = [
     "RunMetrics",
     "SeparationLoss",
     "add_reductions",
+    "merge_repeats",
     "reduction",
     "reduction_against",
+    "with_reduction",
 ]
 
 Json = dict[str, Any]
+NAN = float("nan")
+
+
+def _measured(doc: Any, key: str, what: str) -> float:
+    """A measured figure that older documents (logs, ``--json``) do not have: missing reads as
+    NaN, as a null does."""
+    if isinstance(doc, dict) and key not in doc:
+        return NAN
+    return F.number(doc, key, what, nullable=True)
 
 
 @dataclass(frozen=True)
@@ -123,7 +136,9 @@ class AircraftMetrics:
 
 @dataclass(frozen=True)
 class LayerCompute:
-    """One layer's compute over a run: wall-clock seconds of its solves."""
+    """One layer's compute over a run: wall-clock seconds of its solves (``total_s``, ``mean_s``,
+    ``max_s``, ``realtime_margin``: real time is wall time) and the same as CPU seconds of the
+    solving thread (``cpu_*``: steady on a loaded machine; NaN when not measured)."""
 
     layer: str
     role: str
@@ -137,6 +152,10 @@ class LayerCompute:
     elastic: int
     failures: int
     realtime_margin: float  # the longest solve over the period
+    # Last and with a default, so that records built without them (older code, tests) still are.
+    cpu_total_s: float = NAN
+    cpu_mean_s: float = NAN
+    cpu_max_s: float = NAN
 
     def to_json(self) -> Json:
         return {
@@ -149,6 +168,9 @@ class LayerCompute:
             "total_s": self.total_s,
             "mean_s": self.mean_s,
             "max_s": self.max_s,
+            "cpu_total_s": self.cpu_total_s,
+            "cpu_mean_s": self.cpu_mean_s,
+            "cpu_max_s": self.cpu_max_s,
             "elastic": self.elastic,
             "failures": self.failures,
             "realtime_margin": self.realtime_margin,
@@ -170,6 +192,9 @@ class LayerCompute:
             F.integer(doc, "elastic", what),
             F.integer(doc, "failures", what),
             F.number(doc, "realtime_margin", what, nullable=True),
+            _measured(doc, "cpu_total_s", what),
+            _measured(doc, "cpu_mean_s", what),
+            _measured(doc, "cpu_max_s", what),
         )
 
     @classmethod
@@ -179,6 +204,8 @@ class LayerCompute:
         times = np.array([s.total_time_s for s in solves])
         total = float(times.sum()) if times.size else 0.0
         longest = float(times.max()) if times.size else 0.0
+        cpu = np.array([s.total_cpu_s for s in solves])
+        cpu_total = float(cpu.sum()) if cpu.size else 0.0
         return cls(
             layer=layer.layer,
             role=layer.role,
@@ -192,24 +219,47 @@ class LayerCompute:
             elastic=sum(s.elastic for s in solves),
             failures=sum(s.failed for s in solves),
             realtime_margin=longest / layer.period_s,
+            cpu_total_s=cpu_total,
+            cpu_mean_s=cpu_total / len(solves) if solves else 0.0,
+            cpu_max_s=float(cpu.max()) if cpu.size else 0.0,
         )
+
+    # The figures that are measurements (the rest are counts, the same in every repeat of a run).
+    MEASURED: ClassVar[tuple[str, ...]] = (
+        "total_s",
+        "mean_s",
+        "max_s",
+        "realtime_margin",
+        "cpu_total_s",
+        "cpu_mean_s",
+        "cpu_max_s",
+    )
 
 
 @dataclass(frozen=True)
 class Compute:
-    total_s: float
+    total_s: float  # wall
     layers: tuple[LayerCompute, ...]
+    cpu_total_s: float = NAN  # CPU of the solving thread; NaN when not measured
 
     @property
     def max_s(self) -> float:
         return max((x.max_s for x in self.layers), default=0.0)
 
     @property
+    def cpu_max_s(self) -> float:
+        return max((x.cpu_max_s for x in self.layers), default=0.0)
+
+    @property
     def solves(self) -> int:
         return sum(x.solves for x in self.layers)
 
     def to_json(self) -> Json:
-        return {"total_s": self.total_s, "layers": [x.to_json() for x in self.layers]}
+        return {
+            "total_s": self.total_s,
+            "cpu_total_s": self.cpu_total_s,
+            "layers": [x.to_json() for x in self.layers],
+        }
 
     @classmethod
     def of(cls, layers: Sequence[LayerInfo], solves: Sequence[SolveStats]) -> Compute:
@@ -217,10 +267,31 @@ class Compute:
         per_layer = tuple(
             LayerCompute.of(layer, [s for s in solves if s.key == layer.key]) for layer in layers
         )
-        total = 0.0
+        total = cpu = 0.0
         for x in per_layer:
             total += x.total_s
-        return cls(total, per_layer)
+            cpu += x.cpu_total_s
+        return cls(total, per_layer, cpu)
+
+    @classmethod
+    def median(cls, runs: Sequence[Compute]) -> Compute:
+        """Each measured figure's median over the repeats of one run (the same layers in each);
+        the counts are the first repeat's (the repeats fly alike: ResultDocument)."""
+        first = runs[0]
+
+        def med(values: Sequence[float]) -> float:
+            return float(np.median(values))
+
+        layers = []
+        for i, layer in enumerate(first.layers):
+            measured: dict[str, Any] = {
+                key: med([getattr(run.layers[i], key) for run in runs])
+                for key in LayerCompute.MEASURED
+            }
+            layers.append(replace(layer, **measured))
+        return cls(
+            med([r.total_s for r in runs]), tuple(layers), med([r.cpu_total_s for r in runs])
+        )
 
     @classmethod
     def from_json(cls, doc: Any) -> Compute:
@@ -228,6 +299,7 @@ class Compute:
         return cls(
             F.number(doc, "total_s", what, nullable=True),
             tuple(LayerCompute.from_json(x) for x in F.items(doc, "layers", what)),
+            _measured(doc, "cpu_total_s", what),
         )
 
 
@@ -274,17 +346,43 @@ class RunMetrics:
 
 @dataclass(frozen=True)
 class ResultDocument:
-    """One entry of ``results`` in the ``--json`` output (the README shows one)."""
+    """One entry of ``results`` in the ``--json`` output (the README shows one).
+
+    A controller run several times (``--repeat``) is one document: ``metrics`` and ``log`` are
+    the first repeat's, ``compute_runs`` every repeat's compute, and the figures to quote are
+    their medians (``compute``), with ``spread`` for how far the repeats lay apart."""
 
     controller: str
     derived_from: str | None  # the bi-level controller it was derived from, if it was
     log: str | None
     metrics: RunMetrics
-    reduction_vs_sl_ac: float | None = None  # eq. 29, when SL-AC ran to the end beside it
+    reduction_vs_sl_ac: float | None = None  # eq. 29 on CPU time, when SL-AC ran to the end
+    reduction_vs_sl_ac_wall: float | None = None  # the same on wall time
+    compute_runs: tuple[Compute, ...] = ()  # each repeat's compute, when run more than once
+    repeats_identical: bool = True  # every repeat flew as the first (the same metrics, counts)
+    reduction_runs: tuple[float | None, ...] = ()  # eq. 29 (CPU) repeat by repeat
 
     @property
     def derived(self) -> bool:
         return self.derived_from is not None
+
+    @property
+    def repeats(self) -> int:
+        return max(1, len(self.compute_runs))
+
+    @property
+    def compute(self) -> Compute:
+        """The compute to quote: the repeats' medians, or the one run's."""
+        if len(self.compute_runs) > 1:
+            return Compute.median(self.compute_runs)
+        return self.metrics.compute
+
+    def spread(self, figure: Callable[[Compute], float]) -> tuple[float, float] | None:
+        """The smallest and largest ``figure`` over the repeats; None for a single run."""
+        if len(self.compute_runs) < 2:
+            return None
+        values = [figure(c) for c in self.compute_runs]
+        return min(values), max(values)
 
     @property
     def interrupted(self) -> bool:
@@ -292,7 +390,7 @@ class ResultDocument:
 
     def to_json(self) -> Json:
         m = self.metrics.to_json()
-        return {
+        doc: Json = {
             "controller": self.controller,
             "derived": self.derived,
             "derived_from": self.derived_from,
@@ -306,7 +404,17 @@ class ResultDocument:
             "aircraft": m["aircraft"],
             "compute": m["compute"],
             "reduction_vs_sl_ac": self.reduction_vs_sl_ac,
+            "reduction_vs_sl_ac_wall": self.reduction_vs_sl_ac_wall,
         }
+        if len(self.compute_runs) > 1:  # --repeat N: only then, so one run's document is as before
+            doc |= {
+                "repeats": len(self.compute_runs),
+                "repeats_identical": self.repeats_identical,
+                "compute_median": self.compute.to_json(),
+                "compute_runs": [c.to_json() for c in self.compute_runs],
+                "reduction_runs": list(self.reduction_runs),
+            }
+        return doc
 
     @classmethod
     def from_json(cls, doc: Any) -> ResultDocument:
@@ -314,26 +422,93 @@ class ResultDocument:
         metrics = RunMetrics.from_json(doc)
         derived_from = F.field(doc, "derived_from", what)
         log = F.field(doc, "log", what)
+        runs = doc.get("compute_runs", []) if isinstance(doc, dict) else []
+        reductions = doc.get("reduction_runs", []) if isinstance(doc, dict) else []
         return cls(
             controller=F.text(doc, "controller", what),
             derived_from=None if derived_from is None else str(derived_from),
             log=None if log is None else str(log),
             metrics=metrics,
             reduction_vs_sl_ac=F.optional_number(doc, "reduction_vs_sl_ac", what),
+            reduction_vs_sl_ac_wall=(
+                F.optional_number(doc, "reduction_vs_sl_ac_wall", what)
+                if "reduction_vs_sl_ac_wall" in doc
+                else None
+            ),
+            compute_runs=tuple(Compute.from_json(c) for c in runs),
+            repeats_identical=bool(doc.get("repeats_identical", True)),
+            reduction_runs=tuple(None if r is None else float(r) for r in reductions),
         )
 
 
+def _flown(doc: ResultDocument) -> str:
+    """What a run did, without what it measured: the metrics and the compute's counts. Two
+    repeats of a run (deterministic) give the same text; NaN compares equal as text."""
+    m = doc.metrics.to_json()
+    m["compute"] = [
+        (x.layer, x.solves, x.sqp_iterations, x.elastic, x.failures)
+        for x in doc.metrics.compute.layers
+    ]
+    return json.dumps(m, sort_keys=True)
+
+
+def merge_repeats(docs: Sequence[ResultDocument]) -> ResultDocument:
+    """The repeats of one controller's run as one document. A repeat stopped early (Ctrl-C) is
+    left out when one ran to the end: its compute is no total. Whether they all flew alike is
+    checked on every metric but compute, to the last bit, and the compute's counts."""
+    complete = [d for d in docs if not d.interrupted] or list(docs[:1])
+    first = complete[0]
+    if len(complete) == 1:
+        return first
+    return replace(
+        first,
+        compute_runs=tuple(d.metrics.compute for d in complete),
+        repeats_identical=all(_flown(d) == _flown(first) for d in complete[1:]),
+    )
+
+
 def reduction(t_sl_ac: float, t_x: float) -> float | None:
-    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC."""
+    """Eq. 29: (T_SL-AC − T_X) / T_SL-AC; None when a time is not known (NaN)."""
+    if math.isnan(t_sl_ac) or math.isnan(t_x):
+        return None
     return (t_sl_ac - t_x) / t_sl_ac if t_sl_ac > 0 else None
 
 
-def reduction_against(base: ResultDocument, result: ResultDocument) -> float | None:
-    """Eq. 29 of ``result`` against SL-AC's ``base``, when both ran to the end: a run stopped
-    early spent less than a whole run, so it gives no reduction, nor is one taken against it."""
+def reduction_against(
+    base: ResultDocument, result: ResultDocument, wall: bool = False
+) -> float | None:
+    """Eq. 29 of ``result`` against SL-AC's ``base`` on CPU time (``wall``: on wall time), when
+    both ran to the end: a run stopped early spent less than a whole run, so it gives no
+    reduction, nor is one taken against it. With repeats, of the medians.
+
+    CPU time, because wall time on a shared machine is the solve's plus whatever else ran: the
+    same point's reduction moved by tens of percent between runs (issue 12)."""
     if result.interrupted or base.interrupted:
         return None
-    return reduction(base.metrics.compute.total_s, result.metrics.compute.total_s)
+    if wall:
+        return reduction(base.compute.total_s, result.compute.total_s)
+    return reduction(base.compute.cpu_total_s, result.compute.cpu_total_s)
+
+
+def with_reduction(result: ResultDocument, base: ResultDocument) -> ResultDocument:
+    """``result`` with eq. 29 against SL-AC's ``base``: on CPU and wall time, and repeat by
+    repeat (the k-th against SL-AC's k-th, run next to it) when both were repeated alike."""
+    runs: tuple[float | None, ...] = ()
+    if (
+        len(result.compute_runs) > 1
+        and len(result.compute_runs) == len(base.compute_runs)
+        and not (result.interrupted or base.interrupted)
+    ):
+        runs = tuple(
+            reduction(b.cpu_total_s, r.cpu_total_s)
+            for b, r in zip(base.compute_runs, result.compute_runs, strict=True)
+        )
+    return replace(
+        result,
+        reduction_vs_sl_ac=reduction_against(base, result),
+        reduction_vs_sl_ac_wall=reduction_against(base, result, wall=True),
+        reduction_runs=runs,
+    )
 
 
 def add_reductions(results: Sequence[ResultDocument]) -> list[ResultDocument]:
@@ -341,4 +516,4 @@ def add_reductions(results: Sequence[ResultDocument]) -> list[ResultDocument]:
     base = next((r for r in results if r.controller == "sl-ac"), None)
     if base is None:
         return list(results)
-    return [replace(r, reduction_vs_sl_ac=reduction_against(base, r)) for r in results]
+    return [with_reduction(r, base) for r in results]

@@ -7,13 +7,13 @@ as the one printed when the run ended.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from atcctl.model.results import ResultDocument
+from atcctl.model.results import Compute, ResultDocument
 
 __all__ = ["compare_table", "run_summary"]
 
@@ -23,9 +23,29 @@ def _km(m: float | None) -> str:
 
 
 def _s(s: float | None) -> str:
-    if s is None:
+    if s is None or math.isnan(s):  # NaN: not measured (a log from before CPU time was)
         return "—"
     return f"{s * 1000:.1f} ms" if s < 1 else f"{s:.2f} s"
+
+
+def _s_spread(doc: ResultDocument, figure: Callable[[Compute], float]) -> str:
+    """A compute figure: the repeats' median with their range, or the one run's."""
+    text = _s(figure(doc.compute))
+    spread = doc.spread(figure)
+    return text if spread is None else f"{text} ({_s(spread[0])}–{_s(spread[1])})"
+
+
+def _percent(value: float | None) -> str:
+    return "—" if value is None else f"{value:.1%}"
+
+
+def _reduction(doc: ResultDocument) -> str:
+    """Eq. 29 (CPU), with the range of the repeats' own reductions when there are some."""
+    text = _percent(doc.reduction_vs_sl_ac)
+    known = [r for r in doc.reduction_runs if r is not None]
+    if doc.reduction_vs_sl_ac is None or len(known) < 2:
+        return text
+    return f"{text} ({_percent(min(known))}–{_percent(max(known))})"
 
 
 def _time(s: float | None) -> str:
@@ -64,6 +84,7 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
         )
     if len(m.los_events) > 10:
         safety.add_row(f"  … {len(m.los_events) - 10} more (--json lists them all)", "")
+    # total / mean / max: wall time; CPU: the total as CPU time of the solving thread
     compute = Table(title="compute per layer", title_justify="left")
     for col in (
         "layer",
@@ -75,6 +96,7 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
         "total",
         "mean",
         "max",
+        "CPU",
         "max/period",
         "elastic",
         "failed",
@@ -91,6 +113,7 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
             _s(layer.total_s),
             _s(layer.mean_s),
             _s(layer.max_s),
+            _s(layer.cpu_total_s),
             f"{layer.realtime_margin:.2%}",
             str(layer.elastic),
             str(layer.failures),
@@ -100,7 +123,7 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
         aircraft,
         safety,
         compute,
-        Text(f"total compute {_s(m.compute.total_s)}"),
+        Text(f"total compute {_s(m.compute.total_s)} wall, {_s(m.compute.cpu_total_s)} CPU"),
     ]
     if doc.log:
         parts.append(Text(f"log: {doc.log}", style="dim"))
@@ -143,8 +166,10 @@ def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
     )
     row("fuel (sum)", [f"{sum(a.fuel_kg for a in m.aircraft):,.0f} kg" for m in metrics])
     row("solves", [str(m.compute.solves) for m in metrics])
-    row("total compute", [_s(m.compute.total_s) for m in metrics])
-    row("max solve", [_s(m.compute.max_s) for m in metrics])
+    row("total compute", [_s_spread(r, lambda c: c.total_s) for r in results])
+    row("total compute (CPU)", [_s_spread(r, lambda c: c.cpu_total_s) for r in results])
+    row("max solve", [_s_spread(r, lambda c: c.max_s) for r in results])
+    row("max solve (CPU)", [_s_spread(r, lambda c: c.cpu_max_s) for r in results])
     row(
         "elastic / failed",
         [
@@ -153,10 +178,17 @@ def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
             for m in metrics
         ],
     )
-    row(
-        "reduction vs SL-AC (eq. 29)",
-        ["—" if r.reduction_vs_sl_ac is None else f"{r.reduction_vs_sl_ac:.1%}" for r in results],
-    )
+    row("reduction vs SL-AC (eq. 29), CPU", [_reduction(r) for r in results])
+    row("  on wall time", [_percent(r.reduction_vs_sl_ac_wall) for r in results])
+    notes = []
+    if any(r.repeats > 1 for r in results):
+        n = max(r.repeats for r in results)
+        notes.append(f"compute: median of {n} repeats (min–max)")
+        odd = [r.controller for r in results if not r.repeats_identical]
+        if odd:
+            notes.append("repeats did not fly identically: " + ", ".join(odd))
     if any(r.derived for r in results):
-        table.caption = "* derived from the file's bi-level controller (docs/language.md)"
+        notes.append("* derived from the file's bi-level controller (docs/language.md)")
+    if notes:
+        table.caption = "; ".join(notes)
     return table

@@ -686,3 +686,61 @@ def test_a_backend_out_of_memory_is_not_a_failed_qp(monkeypatch: pytest.MonkeyPa
     with pytest.raises(MemoryError):
         sqp.solve(straight_flight())
     assert calls == [DEFAULT_BACKEND]
+
+
+# CPU time of the solving thread beside wall time (issue 12): the backend is wrapped so that each
+# QP also sleeps or burns the CPU for a known time.
+QP_EXTRA_S = 0.03
+
+
+def _wrapped_backend(monkeypatch: pytest.MonkeyPatch, extra: Callable[[], None]) -> None:
+    import qpsolvers
+
+    real = qpsolvers.solve_problem
+
+    def slowed(*args: object, **kwargs: object) -> object:
+        extra()
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr("atcctl.control.qp.qpsolvers.solve_problem", slowed)
+
+
+def test_a_solve_s_cpu_time_is_positive_and_at_most_its_wall_time() -> None:
+    result = sqp.solve(circle_ocp((60 * KM, 2 * KM)))
+    assert 0 < result.total_cpu_time <= result.total_time + 1e-3
+    assert 0 < result.solve_cpu_time <= result.solve_time + 1e-3
+    assert 0 < result.build_cpu_time <= result.build_time + 1e-3
+    assert result.build_cpu_time + result.solve_cpu_time <= result.total_cpu_time + 1e-3
+
+
+def test_a_backend_that_waits_costs_wall_time_but_no_cpu_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """What a loaded machine does to a solve: the time it waits counts on the wall clock only."""
+    import time
+
+    _wrapped_backend(monkeypatch, lambda: time.sleep(QP_EXTRA_S))
+    result = sqp.solve(straight_flight())
+    waited = QP_EXTRA_S * result.iterations
+    assert result.solve_time >= waited
+    assert result.solve_cpu_time < result.solve_time - 0.8 * waited
+    assert result.total_cpu_time < result.total_time - 0.8 * waited
+
+
+def test_a_backend_that_computes_costs_as_much_cpu_time_as_wall_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import time
+
+    def burn() -> None:
+        end = time.thread_time() + QP_EXTRA_S
+        while time.thread_time() < end:
+            pass
+
+    _wrapped_backend(monkeypatch, burn)
+    result = sqp.solve(straight_flight())
+    burnt = QP_EXTRA_S * result.iterations
+    assert result.solve_cpu_time >= burnt
+    # CPU time ≈ wall time; the wall time may exceed it by what other processes took meanwhile
+    assert result.solve_cpu_time <= result.solve_time + 1e-3
+    assert result.solve_cpu_time >= 0.5 * result.solve_time

@@ -73,6 +73,9 @@ def stats(k: int) -> dict[str, Any]:
         "build_time_s": 0.001,
         "solve_time_s": 0.002,
         "total_time_s": 0.003,
+        "build_cpu_s": 0.001,
+        "solve_cpu_s": 0.0015,
+        "total_cpu_s": 0.0025,
         "elastic": False,
         "backend": "piqp",
         "failed": False,
@@ -93,7 +96,13 @@ METRICS = RunMetrics(
     los_events=(SeparationLoss(("AC1", "AC2"), 60.0, 65.5, 9000.25),),
     aircraft=(AircraftMetrics("AC1", 4e4, 12.5, None, 812.5),),
     compute=Compute(
-        0.5, (LayerCompute("rough", "global", 30.0, 4, 4, 12, 0.5, 0.125, 0.25, 1, 0, 0.008),)
+        0.5,
+        (
+            LayerCompute(
+                "rough", "global", 30.0, 4, 4, 12, 0.5, 0.125, 0.25, 1, 0, 0.008, 0.4, 0.1, 0.2
+            ),
+        ),
+        0.4,
     ),
     interrupted=False,
 )
