@@ -120,12 +120,21 @@ def compare(
             "aircraft) and compute plots of all the runs, as DIR/FILE.KIND.png.",
         ),
     ] = None,
+    repeat: Annotated[
+        int,
+        typer.Option(
+            "--repeat",
+            metavar="N",
+            help="Run each controller N times and report each compute figure as the median, with "
+            "its range (the trajectories are checked to be the same each time).",
+        ),
+    ] = 1,
 ) -> None:
     """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
     against SL-AC when SL-AC is among them). One MCAP log per controller."""
     from atcctl.cli_run import compare_runs
 
-    compare_runs(file, controllers, out, as_json, plots)
+    compare_runs(file, controllers, out, as_json, plots, repeat)
 
 
 @app.command()
@@ -159,12 +168,21 @@ def sweep_command(
     plots: Annotated[
         Path | None, typer.Option("--plots", help="Write the sweep's plot into this directory.")
     ] = None,
+    repeat: Annotated[
+        int,
+        typer.Option(
+            "--repeat",
+            metavar="N",
+            help="Run each grid point (and SL-AC) N times and report each compute figure as "
+            "the median, with its range (the trajectories are checked to be the same each time).",
+        ),
+    ] = 1,
 ) -> None:
     """Run one controller over a grid of settings, each point in its own process, and tabulate
     every point's metrics and compute against SL-AC's (eq. 29)."""
     from atcctl.cli_sweep import sweep_grid
 
-    sweep_grid(file, controller, settings, jobs, out, as_json, plots)
+    sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat)
 
 
 @app.command("plot")

@@ -29,7 +29,7 @@ from atcctl.io.format import LogBusyError, LogWriteError
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.resolve import NoSuchController, choose_controller
-from atcctl.model.results import ResultDocument, add_reductions
+from atcctl.model.results import ResultDocument, add_reductions, merge_repeats
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary
@@ -124,8 +124,11 @@ def _log_failed(err: Console, result: RunResult) -> typer.Exit:
     )
 
 
-def _default_log(directory: Path, scenario_path: Path, controller: str) -> Path:
-    return directory / f"{scenario_path.stem}.{controller}.mcap"
+def _default_log(directory: Path, scenario_path: Path, controller: str, repeat: int = 1) -> Path:
+    """The log of a run; a ``--repeat``'s second and later runs add ``.rK`` (the first keeps the
+    name a single run has)."""
+    again = f".r{repeat}" if repeat > 1 else ""
+    return directory / f"{scenario_path.stem}.{controller}{again}.mcap"
 
 
 def _documents(file: str, title: str, results: list[ResultDocument]) -> dict[str, object]:
@@ -151,9 +154,16 @@ def run_one(file: Path, controller: str | None, out: Path | None, as_json: bool)
 
 
 def compare_runs(
-    file: Path, controllers: str, out: Path, as_json: bool, plots: Path | None
+    file: Path,
+    controllers: str,
+    out: Path,
+    as_json: bool,
+    plots: Path | None,
+    repeat: int = 1,
 ) -> None:
     stdout, err = consoles()
+    if repeat < 1:
+        raise fail(err, f"--repeat must be at least 1, found {repeat}")
     scenario = _load(file, err)
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     if not names:
@@ -166,22 +176,43 @@ def compare_runs(
         ensure_directory(plots, "--plots", err)
         for kind in _compare_kinds(len(scenario.aircraft)):
             check_picture(plots / f"{file.stem}.{kind}.png", err)
-    results: list[ResultDocument] = []
-    logs: list[Path] = []
+    runs: dict[str, list[ResultDocument]] = {spec.name: [] for spec in specs}
+    logs: list[Path] = []  # the first repeat's, which the plots draw
     interrupted = False
     failed: RunResult | None = None
-    for spec in specs:
-        log = _default_log(out, file, spec.name)
-        logs.append(log)
-        result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
-        results.append(ResultDocument(spec.name, spec.derived_from, str(log), result.metrics))
-        if result.interrupted:
-            interrupted = True
-            failed = result if result.log_error is not None else None
-            skipped = [s.name for s in specs[len(results) :]]
-            if skipped:
-                err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
+    # Repeats interleaved (every controller once, then again): a change of the machine's load
+    # falls on every controller alike rather than on one controller's repeats.
+    for k in range(1, repeat + 1):
+        for i, spec in enumerate(specs):
+            log = _default_log(out, file, spec.name, k)
+            if k == 1:
+                logs.append(log)
+            again = f" · repeat {k}/{repeat}" if repeat > 1 else ""
+            result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}{again}")
+            runs[spec.name].append(
+                ResultDocument(spec.name, spec.derived_from, str(log), result.metrics)
+            )
+            if result.interrupted:
+                interrupted = True
+                failed = result if result.log_error is not None else None
+                skipped = [s.name for s in specs[i + 1 :]] if k == 1 else []
+                if skipped:
+                    err.print(f"[yellow]interrupted[/yellow]: not run: {', '.join(skipped)}")
+                elif k > 1:
+                    err.print(
+                        f"[yellow]interrupted[/yellow] in repeat {k}: the figures are of the "
+                        "repeats that ran to the end"
+                    )
+                break
+        if interrupted:
             break
+    results = [merge_repeats(runs[spec.name]) for spec in specs if runs[spec.name]]
+    for r in results:
+        if not r.repeats_identical:
+            err.print(
+                f"[yellow]warning[/yellow]: the repeats of {r.controller} did not fly identically "
+                "(the runs should be deterministic: please report it)"
+            )
     results = add_reductions(results)
     written: list[Path] = []
     plot_error = None

@@ -5,7 +5,7 @@ atcctl.sweep."""
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,6 +35,7 @@ from atcctl.model.grid import (
     parse_axes,
 )
 from atcctl.model.resolve import derive_controller, no_such_controller
+from atcctl.model.results import Compute, ResultDocument
 from atcctl.report.render import render
 from atcctl.sweep import sweep
 
@@ -60,8 +61,10 @@ def sweep_grid(
     out: Path,
     as_json: bool,
     plots: Path | None,
+    repeat: int = 1,
 ) -> None:
-    stdout, err = consoles(width=160)  # a sweep's table has a column per layer
+    # a sweep's table has a column per layer, and with repeats a range under each figure
+    stdout, err = consoles(width=160 if repeat <= 1 else 200)
     try:
         source, problems = read_source(file)
     except OSError as e:
@@ -74,6 +77,8 @@ def sweep_grid(
         raise fail(err, str(e)) from None
     if jobs < 1:
         raise fail(err, f"--jobs must be at least 1, found {jobs}")
+    if repeat < 1:
+        raise fail(err, f"--repeat must be at least 1, found {repeat}")
     base = _check(source, file, (), err)
     if base.scenario is None:
         for d in base.diagnostics:
@@ -120,12 +125,15 @@ def sweep_grid(
         # inherit the console's lock held by that thread
         auto_refresh=False,
     ) as bar:
-        task = bar.add_task(f"{file.name} · {controller} · {n_points} points and SL-AC", total=None)
+        times = f" × {repeat}" if repeat > 1 else ""
+        task = bar.add_task(
+            f"{file.name} · {controller} · {n_points} points and SL-AC{times}", total=None
+        )
 
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total, refresh=True)
 
-        result = sweep(source, str(file), controller, axes, jobs, out, progress)
+        result = sweep(source, str(file), controller, axes, jobs, out, progress, repeat)
     if result.interrupted:
         err.print(
             f"[yellow]interrupted[/yellow]: {len(result.points)} of {n_points} points "
@@ -133,6 +141,12 @@ def sweep_grid(
             f"{out}"
         )
     failed = [r for r in result.points if r.result is None]
+    odd = [r for r in result.points if r.result is not None and not r.result.repeats_identical]
+    for r in odd:
+        err.print(
+            f"[yellow]warning[/yellow]: the repeats of point {dict(r.point.settings)} did not fly "
+            "identically (the runs should be deterministic: please report it)"
+        )
     if as_json:
         stdout.print_json(json.dumps(_document(file, base.scenario.title, controller, result)))
     else:
@@ -177,6 +191,16 @@ def _ms(s: float) -> str:
     return f"{s * 1000:.1f}"
 
 
+def _secs(s: float) -> str:
+    return "—" if s != s else f"{s:.2f}"  # NaN: not measured
+
+
+def _with_range(doc: ResultDocument, text: str, figure: Callable[[Compute], float]) -> str:
+    """A figure's median with the repeats' range (seconds, as _secs), or the one run's."""
+    spread = doc.spread(figure)
+    return text if spread is None else f"{text}\n{_secs(spread[0])}–{_secs(spread[1])}"
+
+
 def _table(result: SweepResult, title: str) -> Table:
     table = Table(title=title, title_justify="left")
     for axis in result.axes:
@@ -193,15 +217,17 @@ def _table(result: SweepResult, title: str) -> Table:
         table.add_column(f"{role} N", justify="right")
         table.add_column(f"{role} mean/max ms", justify="right")
     table.add_column("total s", justify="right")
-    table.add_column("vs SL-AC (eq. 29)", justify="right")
+    table.add_column("CPU s", justify="right")
+    table.add_column("vs SL-AC (eq. 29, CPU)", justify="right")
     for r in result.points:
         values = [v for _, v in r.point.settings]
         doc = r.result
         if doc is None:
-            table.add_row(*values, *(["failed"] + [""] * (4 + 2 * len(layers) + 2)))
+            table.add_row(*values, *(["failed"] + [""] * (4 + 2 * len(layers) + 3)))
             continue
         m = doc.metrics
-        by = {(x.role, x.layer): x for x in m.compute.layers}
+        compute = doc.compute  # the repeats' medians, or the one run's
+        by = {(x.role, x.layer): x for x in compute.layers}
         cells = [
             f"{m.max_intrusion_m / 1000:.3f}",
             "—" if m.min_separation_m is None else f"{m.min_separation_m / 1000:.3f}",
@@ -215,19 +241,33 @@ def _table(result: SweepResult, title: str) -> Table:
                 "" if x is None else str(x.horizon),
                 "" if x is None else f"{_ms(x.mean_s)}/{_ms(x.max_s)}",
             ]
-        stopped = doc.interrupted
-        cells.append(f"{m.compute.total_s:.2f}" + (" (stopped)" if stopped else ""))
+        stopped = " (stopped)" if doc.interrupted else ""
+        cells.append(_with_range(doc, f"{compute.total_s:.2f}", lambda c: c.total_s) + stopped)
+        cells.append(_with_range(doc, _secs(compute.cpu_total_s), lambda c: c.cpu_total_s))
         red = doc.reduction_vs_sl_ac
-        cells.append("—" if red is None else f"{red:.1%}")
+        known = [r for r in doc.reduction_runs if r is not None]
+        text = "—" if red is None else f"{red:.1%}"
+        if red is not None and len(known) > 1:
+            text += f"\n{min(known):.1%} – {max(known):.1%}"
+        cells.append(text)
         table.add_row(*values, *cells)
     refs = [r.result for r in result.references.values() if r.result is not None]
+    notes = []
     if refs:
-        table.caption = "SL-AC: " + ", ".join(
-            f"{ref.metrics.compute.total_s:.2f} s total, max "
-            f"{_ms(max(x.max_s for x in ref.metrics.compute.layers))} ms"
-            + (" (stopped early)" if ref.interrupted else "")
-            for ref in refs
+        notes.append(
+            "SL-AC: "
+            + ", ".join(
+                f"{ref.compute.total_s:.2f} s total ({_secs(ref.compute.cpu_total_s)} s CPU), "
+                f"max {_ms(max(x.max_s for x in ref.compute.layers))} ms"
+                + (" (stopped early)" if ref.interrupted else "")
+                for ref in refs
+            )
         )
+    repeats = max((r.result.repeats for r in result.points if r.result is not None), default=1)
+    if repeats > 1:
+        notes.append(f"compute: median of {repeats} repeats (min–max)")
+    if notes:
+        table.caption = "; ".join(notes)
     return table
 
 

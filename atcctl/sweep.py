@@ -25,7 +25,7 @@ from typing import Any, cast
 from atcctl.check import check_source
 from atcctl.model.grid import REFERENCE, Axis, Point, PointResult, SweepResult, grid
 from atcctl.model.resolve import derive_controller
-from atcctl.model.results import ResultDocument, with_reduction
+from atcctl.model.results import ResultDocument, merge_repeats, with_reduction
 from atcctl.sim.run import on_sigint, run
 
 
@@ -64,6 +64,16 @@ class _Task:
     kind: str  # "point" or "reference"
     key: Any  # the point's index, or the reference's SL-AC configuration
     args: tuple[str, str, str, Point, Path | None]  # run_point's
+
+
+def _merged(repeats: Sequence[PointResult]) -> PointResult:
+    """A point's repeats as one result: a repeat that failed fails the point (with its errors);
+    otherwise one document with every repeat's compute (atcctl.model.results.merge_repeats)."""
+    for r in repeats:
+        if r.result is None:
+            return r
+    docs = [r.result for r in repeats if r.result is not None]
+    return replace(repeats[0], result=merge_repeats(docs))
 
 
 def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> None:
@@ -165,16 +175,20 @@ def sweep(
     jobs: int,
     log_dir: Path | None,
     progress: Callable[[int, int], None] | None = None,
+    repeat: int = 1,
 ) -> SweepResult:
     """The grid's points and their SL-AC references, each in its own process, ``jobs`` at once:
-    they run under the same load, so eq. 29 compares like with like. Ctrl-C starts nothing more;
-    the runs that are going stop at their next instant (their logs are finished) and the sweep
-    returns what it has, marked interrupted."""
+    they run under the same load, so eq. 29 compares like with like. With ``repeat`` N, all of
+    them N times, one round after another (so a change of load falls on every point alike), and
+    each point's compute is the repeats' medians. Ctrl-C starts nothing more; the runs that are
+    going stop at their next instant (their logs are finished) and the sweep returns what it
+    has, marked interrupted."""
     points = grid(axes)
     stem = Path(path).stem
 
-    def log_for(name: str, point: Point) -> Path | None:
-        return log_dir / f"{stem}.sweep.{name}.{point.index:03d}.mcap" if log_dir else None
+    def log_for(name: str, point: Point, k: int) -> Path | None:
+        again = f".r{k}" if k > 1 else ""  # the first repeat's log is named as a single run's
+        return log_dir / f"{stem}.sweep.{name}.{point.index:03d}{again}.mcap" if log_dir else None
 
     keys = {p.index: _reference_key(source, path, p) for p in points}
     wanted: dict[str, Point] = {}
@@ -184,23 +198,32 @@ def sweep(
             wanted[key] = p
     # the references first: a sweep stopped early keeps them for the points that ran
     tasks: list[_Task] = []
-    if controller != REFERENCE:
+    for k in range(1, max(1, repeat) + 1):
+        if controller != REFERENCE:
+            tasks += [
+                _Task("reference", (key, k), (source, path, REFERENCE, p, log_for(REFERENCE, p, k)))
+                for key, p in wanted.items()
+            ]
         tasks += [
-            _Task("reference", key, (source, path, REFERENCE, p, log_for(REFERENCE, p)))
-            for key, p in wanted.items()
+            _Task("point", (p.index, k), (source, path, controller, p, log_for(controller, p, k)))
+            for p in points
         ]
-    tasks += [
-        _Task("point", p.index, (source, path, controller, p, log_for(controller, p)))
-        for p in points
-    ]
     finished, interrupted = _run_each_in_its_own_process(tasks, max(1, jobs), progress)
-    results: dict[int, PointResult] = {}
-    references: dict[str, PointResult] = {}
+    point_runs: dict[int, list[tuple[int, PointResult]]] = {}
+    reference_runs: dict[str, list[tuple[int, PointResult]]] = {}
     for task, r in finished:
-        if task.kind == "point":
-            results[task.key] = r
-        else:
-            references[task.key] = r
+        key, k = task.key
+        runs = point_runs if task.kind == "point" else reference_runs
+        runs.setdefault(key, []).append((k, r))
+    # in repeat order, whatever order they finished in
+    results: dict[int, PointResult] = {
+        key: _merged([r for _, r in sorted(runs, key=lambda kr: kr[0])])
+        for key, runs in point_runs.items()
+    }
+    references: dict[str, PointResult] = {
+        key: _merged([r for _, r in sorted(runs, key=lambda kr: kr[0])])
+        for key, runs in reference_runs.items()
+    }
     if controller == REFERENCE:
         for key, p in wanted.items():
             if p.index in results:

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner, Result
 
@@ -374,3 +375,44 @@ def test_report_of_a_log_killed_before_its_first_step_shows_no_nan(tmp_path: Pat
     result = invoke("report", str(log))
     assert result.exit_code == 0, result.output
     assert "nan" not in result.output.lower()
+
+
+def test_compare_repeat_reports_medians_of_runs_that_flew_identically(
+    short_file: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "logs"
+    args = ("compare", str(short_file), "--controllers", "blc,sl-ac", "--out", str(out))
+    result = invoke(*args, "--repeat", "2", "--json")
+    assert result.exit_code == 0, result.output
+    blc, sl_ac = json.loads(result.stdout)["results"]
+    for r in (blc, sl_ac):
+        assert r["repeats"] == 2 and r["repeats_identical"] is True
+        runs = r["compute_runs"]
+        assert len(runs) == 2
+        assert runs[0] == r["compute"]  # the first repeat's, as in its log
+        # the same solves and iterations each time; the times are the medians of the two
+        assert [x["sqp_iterations"] for x in runs[0]["layers"]] == [
+            x["sqp_iterations"] for x in runs[1]["layers"]
+        ]
+        median = r["compute_median"]
+        assert median["cpu_total_s"] == pytest.approx(
+            (runs[0]["cpu_total_s"] + runs[1]["cpu_total_s"]) / 2
+        )
+        assert median["total_s"] == pytest.approx((runs[0]["total_s"] + runs[1]["total_s"]) / 2)
+    t_ac, t_blc = sl_ac["compute_median"]["cpu_total_s"], blc["compute_median"]["cpu_total_s"]
+    assert blc["reduction_vs_sl_ac"] == pytest.approx((t_ac - t_blc) / t_ac)
+    assert len(blc["reduction_runs"]) == 2 and sl_ac["reduction_runs"] == [0.0, 0.0]
+    # every repeat's log, the first under the single run's name; the repeats flew the same path
+    first, second = read_log(out / "short.blc.mcap"), read_log(out / "short.blc.r2.mcap")
+    np.testing.assert_array_equal(first.states, second.states)
+    assert blc["log"] == str(out / "short.blc.mcap")
+    table = invoke(*args, "--repeat", "2")
+    assert table.exit_code == 0, table.output
+    assert "median of 2 repeats" in table.stdout and "–" in table.stdout
+
+
+def test_compare_repeat_must_be_positive(short_file: Path, tmp_path: Path) -> None:
+    result = invoke(
+        "compare", str(short_file), "--controllers", "blc", "--out", str(tmp_path), "--repeat", "0"
+    )
+    assert result.exit_code == 2 and "--repeat must be at least 1" in result.output

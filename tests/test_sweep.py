@@ -6,10 +6,12 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from atcctl.cli import app
+from atcctl.io.mcap_log import read_log
 from atcctl.lang.compile import Override, compile_source
 from atcctl.model.grid import Point, PointResult, SweepError, grid, parse_axis, split_values
 from atcctl.model.scenario import BiLevel
@@ -272,3 +274,32 @@ def test_a_point_whose_process_is_killed_fails_alone_and_says_how(
         "the point's process ended without a result (killed by signal SIGKILL)"
     ]
     assert by_value["60"].result is not None and by_value["120"].result is not None
+
+
+def test_sweep_repeat_gives_medians_of_identical_runs(tmp_path: Path) -> None:
+    result = sweep(
+        SMALL, "small.atc", "blc", [parse_axis("rough.period=60,120")], 2, tmp_path, repeat=2
+    )
+    (ref,) = result.references.values()
+    assert ref.result is not None and ref.result.repeats == 2
+    for r in result.points:
+        doc = r.result
+        assert doc is not None and doc.repeats == 2 and doc.repeats_identical
+        runs = doc.compute_runs
+        assert doc.compute.cpu_total_s == pytest.approx(
+            (runs[0].cpu_total_s + runs[1].cpu_total_s) / 2
+        )
+        assert [x.sqp_iterations for x in runs[0].layers] == [
+            x.sqp_iterations for x in runs[1].layers
+        ]
+        cpu_ac = ref.result.compute.cpu_total_s
+        assert doc.reduction_vs_sl_ac == pytest.approx((cpu_ac - doc.compute.cpu_total_s) / cpu_ac)
+        assert len(doc.reduction_runs) == 2
+        out = doc.to_json()
+        assert out["repeats"] == 2 and len(out["compute_runs"]) == 2
+    # three runs (SL-AC and two points), twice: the first under the single run's log name
+    assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 6
+    assert len(list(tmp_path.glob("small.sweep.*.r2.mcap"))) == 3
+    first = read_log(tmp_path / "small.sweep.blc.000.mcap")
+    again = read_log(tmp_path / "small.sweep.blc.000.r2.mcap")
+    np.testing.assert_array_equal(first.states, again.states)

@@ -90,7 +90,7 @@ def sweep_plot(results: SweepResult | Sequence[SweepResult], path: Path, title: 
                 layers = [
                     layer
                     for doc in docs
-                    for layer in doc.metrics.compute.layers
+                    for layer in doc.compute.layers  # the repeats' medians
                     if layer.role == role
                 ]
                 if layers:
