@@ -50,7 +50,9 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 OUT = EXAMPLES / "results"
 PAGE = EXAMPLES / "RESULTS.md"
-NOISE = 0.2  # run-to-run spread of a run's total compute on this shared machine (measured)
+# run-to-run spread of a run's total compute on this shared machine (measured on wall time;
+# eq. 29 is now on CPU time, whose spread is smaller: a conservative bound)
+NOISE = 0.2
 SWEEP_REPEATS = 3
 
 
@@ -145,8 +147,8 @@ def reduction_text(case: Case, controller: str = "blc") -> str:
 def compute_table(case: Case, controllers: Sequence[str]) -> list[str]:
     rows = [
         "| controller | largest intrusion | smallest separation | LoS intervals | path | "
-        "arrived | solves | compute total | max solve | reduction vs SL-AC |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "arrived | solves | compute total | CPU total | max solve | reduction vs SL-AC (CPU) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in controllers:
         d = case.doc(c)
@@ -158,6 +160,7 @@ def compute_table(case: Case, controllers: Sequence[str]) -> list[str]:
             f"{'—' if math.isinf(sep) else f'{sep:.2f} km'} | {case.los(c)} | "
             f"{case.path_km(c):.1f} km | {arrived}/{len(d['aircraft'])} | "
             f"{sum(x['solves'] for x in layers)} | {d['compute']['total_s']:.2f} s | "
+            f"{d['compute']['cpu_total_s']:.2f} s | "
             f"{1000 * max(x['max_s'] for x in layers):.1f} ms | {reduction_text(case, c)} |"
         )
     return rows
@@ -696,10 +699,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"Python {platform.python_version()}), commit {commit}, "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
         "",
-        "Compute is wall time of our SQP (Python, piqp through qpsolvers) on this shared "
-        "machine; the thesis's is MATLAB fmincon. Compare ratios (eq. 29), not absolute "
-        "times. Derived controllers are marked *. Intrusion and separation are measured on the "
-        "continuous plant path between samples.",
+        "Compute is the time of our SQP (Python, piqp through qpsolvers) on this shared "
+        "machine: totals and solve times are wall time, with the CPU time of the solving thread "
+        "beside them; the reductions (eq. 29) are taken on CPU time, which other processes on "
+        "the machine do not inflate. The thesis's is MATLAB fmincon. Compare ratios (eq. 29), "
+        "not absolute times. Derived controllers are marked *. Intrusion and separation are "
+        "measured on the continuous plant path between samples.",
         "",
     ]
     body = []
