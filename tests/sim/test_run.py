@@ -23,8 +23,24 @@ from atcctl.sim.run import Progress, RunResult, run
 from tests.conftest import EXAMPLES
 from tests.sim.conftest import compile_scenario
 
-TIMING = ("build_time_s", "solve_time_s", "total_time_s")
-COMPUTE_TIMES = ("total_s", "mean_s", "max_s", "realtime_margin")
+# measured (wall and CPU), not behaviour
+TIMING = (
+    "build_time_s",
+    "solve_time_s",
+    "total_time_s",
+    "build_cpu_s",
+    "solve_cpu_s",
+    "total_cpu_s",
+)
+COMPUTE_TIMES = (
+    "total_s",
+    "mean_s",
+    "max_s",
+    "realtime_margin",
+    "cpu_total_s",
+    "cpu_mean_s",
+    "cpu_max_s",
+)
 
 
 def shortened(example: str, duration: str, replacement: str) -> Scenario:
@@ -49,6 +65,7 @@ def without_compute_times(metrics: RunMetrics) -> dict[str, Any]:
         for key in COMPUTE_TIMES:
             del layer[key]
     del out["compute"]["total_s"]
+    del out["compute"]["cpu_total_s"]
     return out
 
 
