@@ -303,3 +303,19 @@ def test_sweep_repeat_gives_medians_of_identical_runs(tmp_path: Path) -> None:
     first = read_log(tmp_path / "small.sweep.blc.000.mcap")
     again = read_log(tmp_path / "small.sweep.blc.000.r2.mcap")
     np.testing.assert_array_equal(first.states, again.states)
+
+
+def test_sweep_cli_repeat(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    runner = CliRunner()
+    args = ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "--out", str(tmp_path)]
+    ok = runner.invoke(app, [*args, "--repeat", "2", "--json"])
+    assert ok.exit_code == 0, ok.output
+    doc = json.loads(ok.stdout)
+    (point,) = doc["points"]
+    assert point["result"]["repeats"] == 2 and point["result"]["repeats_identical"] is True
+    assert len(point["result"]["compute_runs"]) == 2
+    assert [ref["repeats"] for ref in doc["references"]] == [2]
+    bad = runner.invoke(app, [*args, "--repeat", "0"])
+    assert bad.exit_code == 2 and "--repeat must be at least 1" in bad.output
