@@ -6,10 +6,12 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from atcctl.cli import app
+from atcctl.io.mcap_log import read_log
 from atcctl.lang.compile import Override, compile_source
 from atcctl.model.grid import Point, PointResult, SweepError, grid, parse_axis, split_values
 from atcctl.model.scenario import BiLevel
@@ -113,11 +115,12 @@ def test_sweep_runs_the_grid_and_the_sl_ac_reference(tmp_path: Path) -> None:
     assert len(result.references) == 1
     (ref,) = result.references.values()
     assert ref.result is not None and ref.result.controller == "sl-ac"
-    t_ac = ref.result.metrics.compute.total_s
+    t_ac, cpu_ac = ref.result.metrics.compute.total_s, ref.result.metrics.compute.cpu_total_s
     for r in result.points:
         assert r.result is not None
-        expected = (t_ac - r.result.metrics.compute.total_s) / t_ac
-        assert r.result.reduction_vs_sl_ac == pytest.approx(expected)
+        c = r.result.metrics.compute
+        assert r.result.reduction_vs_sl_ac == pytest.approx((cpu_ac - c.cpu_total_s) / cpu_ac)
+        assert r.result.reduction_vs_sl_ac_wall == pytest.approx((t_ac - c.total_s) / t_ac)
     assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 3
 
 
@@ -129,7 +132,7 @@ def test_a_sweep_of_sl_ac_is_its_own_reference() -> None:
     (ref,) = result.references.values()
     assert first is not None and second is not None and ref.result is not None
     assert first.reduction_vs_sl_ac == 0.0 and ref.result == first
-    t0, t1 = first.metrics.compute.total_s, second.metrics.compute.total_s
+    t0, t1 = first.metrics.compute.cpu_total_s, second.metrics.compute.cpu_total_s
     assert second.reduction_vs_sl_ac == pytest.approx((t0 - t1) / t0)
 
 
@@ -271,3 +274,48 @@ def test_a_point_whose_process_is_killed_fails_alone_and_says_how(
         "the point's process ended without a result (killed by signal SIGKILL)"
     ]
     assert by_value["60"].result is not None and by_value["120"].result is not None
+
+
+def test_sweep_repeat_gives_medians_of_identical_runs(tmp_path: Path) -> None:
+    result = sweep(
+        SMALL, "small.atc", "blc", [parse_axis("rough.period=60,120")], 2, tmp_path, repeat=2
+    )
+    (ref,) = result.references.values()
+    assert ref.result is not None and ref.result.repeats == 2
+    for r in result.points:
+        doc = r.result
+        assert doc is not None and doc.repeats == 2 and doc.repeats_identical
+        runs = doc.compute_runs
+        assert doc.compute.cpu_total_s == pytest.approx(
+            (runs[0].cpu_total_s + runs[1].cpu_total_s) / 2
+        )
+        assert [x.sqp_iterations for x in runs[0].layers] == [
+            x.sqp_iterations for x in runs[1].layers
+        ]
+        cpu_ac = ref.result.compute.cpu_total_s
+        assert doc.reduction_vs_sl_ac == pytest.approx((cpu_ac - doc.compute.cpu_total_s) / cpu_ac)
+        assert len(doc.reduction_runs) == 2
+        out = doc.to_json()
+        assert out["repeats"] == 2 and len(out["compute_runs"]) == 2
+    # three runs (SL-AC and two points), twice: the first under the single run's log name
+    assert len(list(tmp_path.glob("small.sweep.*.mcap"))) == 6
+    assert len(list(tmp_path.glob("small.sweep.*.r2.mcap"))) == 3
+    first = read_log(tmp_path / "small.sweep.blc.000.mcap")
+    again = read_log(tmp_path / "small.sweep.blc.000.r2.mcap")
+    np.testing.assert_array_equal(first.states, again.states)
+
+
+def test_sweep_cli_repeat(tmp_path: Path) -> None:
+    f = tmp_path / "small.atc"
+    f.write_text(SMALL)
+    runner = CliRunner()
+    args = ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "--out", str(tmp_path)]
+    ok = runner.invoke(app, [*args, "--repeat", "2", "--json"])
+    assert ok.exit_code == 0, ok.output
+    doc = json.loads(ok.stdout)
+    (point,) = doc["points"]
+    assert point["result"]["repeats"] == 2 and point["result"]["repeats_identical"] is True
+    assert len(point["result"]["compute_runs"]) == 2
+    assert [ref["repeats"] for ref in doc["references"]] == [2]
+    bad = runner.invoke(app, [*args, "--repeat", "0"])
+    assert bad.exit_code == 2 and "--repeat must be at least 1" in bad.output
