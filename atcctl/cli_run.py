@@ -28,8 +28,9 @@ from atcctl.diagnostics import summary_line
 from atcctl.io.format import LogBusyError, LogWriteError
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import compile_source
+from atcctl.model.comparison import add_reductions, merge_repeats
 from atcctl.model.resolve import NoSuchController, choose_controller
-from atcctl.model.results import ResultDocument, add_reductions, merge_repeats
+from atcctl.model.results import ResultDocument
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary

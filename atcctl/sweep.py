@@ -23,9 +23,10 @@ from types import FrameType
 from typing import Any, cast
 
 from atcctl.check import check_source
+from atcctl.model.comparison import merge_repeats, with_reduction
 from atcctl.model.grid import REFERENCE, Axis, Point, PointResult, SweepResult, grid
 from atcctl.model.resolve import derive_controller
-from atcctl.model.results import ResultDocument, merge_repeats, with_reduction
+from atcctl.model.results import ResultDocument
 from atcctl.sim.run import on_sigint, run
 
 

@@ -29,9 +29,10 @@ import numpy as np
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
 from atcctl.lint.common import intrusion_bound
+from atcctl.model.comparison import add_reductions
 from atcctl.model.grid import parse_axis
 from atcctl.model.resolve import derive_controller
-from atcctl.model.results import ResultDocument, add_reductions
+from atcctl.model.results import ResultDocument
 from atcctl.model.scenario import BiLevel, Scenario
 from atcctl.report import plot
 from atcctl.report.measures import (

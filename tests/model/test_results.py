@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from atcctl.model.comparison import add_reductions, merge_repeats
 from atcctl.model.records import LayerInfo, SolveStats
 from atcctl.model.results import (
     AircraftMetrics,
@@ -16,8 +17,6 @@ from atcctl.model.results import (
     ResultDocument,
     RunMetrics,
     SeparationLoss,
-    add_reductions,
-    merge_repeats,
 )
 
 
