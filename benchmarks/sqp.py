@@ -7,7 +7,10 @@
 
 Cases: scenario 4's OCP (examples/scenario4_compute.atc: one aircraft, c = 30 s, the first
 forbidden area on its path) at N = 15, 30, 60, and centralized OCPs with 2, 10 and 50 aircraft
-that converge on the centre of a circle (N = 15, c = 30 s, separation 5 nm, two forbidden areas).
+that converge on the centre of a circle (N = 15, c = 30 s, separation 5 nm, two forbidden areas),
+and with 100 and 200 aircraft of crossing traffic at the 50's density (issue 12; one or two
+solves each, the default backend only, IPOPT up to 100). The growth table at the end fits the
+time per solve against aircraft × N over the cases with separation (``--cases`` runs a subset).
 
 Every case is a receding-horizon loop, as a layer runs it: solve, fly the first input for one
 period with the exact dynamics (the plant is the model, unless --wind), shift the plan and the
@@ -79,6 +82,10 @@ SEPARATION_M = 5 * NM  # 9260 m
 # than REPEAT_BELOW_S run once.
 REPEAT = 3
 REPEAT_BELOW_S = 0.5
+
+# IPOPT's CasADi NLP is built symbolically, one expression per pair row: beyond this size that
+# alone takes minutes, so the largest case runs ours only.
+IPOPT_MAX_AIRCRAFT = 100
 
 # The issue's targets on this machine (ms).
 TARGET_SINGLE_MEDIAN = 15.0
@@ -157,6 +164,37 @@ def converging(n: int, seed: int = 3, horizon: int = 15) -> Ocp:
     return _ocp(x0, targets, horizon, CENTRAL_AREAS, SEPARATION_M)
 
 
+def crossing(n: int, seed: int = 3, horizon: int = 15) -> Ocp:
+    """``n`` aircraft of random crossing traffic at the 50's density (one per ~1,900 km²): placed
+    one at a time, uniformly in the ring 100..R km around the centre (R grows with √n), each at
+    least twice the separation from the others and clear of the areas, and flying through an aim
+    point within ±15·√(n/3) km of the centre toward a target three times as far. converging()
+    draws all positions at once, which for 100 aircraft on its ring never comes clear."""
+    rng = np.random.default_rng(seed)
+    inner = 100.0 * KM
+    outer = math.sqrt(n * 1885.0 * KM**2 / math.pi + inner**2)
+    aim_half_width = 15.0 * KM * math.sqrt(n / 3.0)
+    centers = np.array([c for c, _ in CENTRAL_AREAS])
+    radii = np.array([r for _, r in CENTRAL_AREAS])
+    pos = np.zeros((0, 2))
+    while pos.shape[0] < n:
+        radius = math.sqrt(rng.uniform(inner**2, outer**2))  # uniform over the ring's area
+        bearing = rng.uniform(0.0, 2 * math.pi)
+        p = radius * np.array([math.sin(bearing), math.cos(bearing)])
+        apart = np.linalg.norm(pos - p, axis=1)
+        if (apart.size == 0 or apart.min() > 2 * SEPARATION_M) and bool(
+            np.all(np.linalg.norm(centers - p, axis=1) > radii + 5 * KM)
+        ):
+            pos = np.vstack([pos, p])
+    aim = rng.uniform(-aim_half_width, aim_half_width, (n, 2))
+    targets = aim + 3.0 * (aim - pos)
+    d = targets - pos
+    heading = np.arctan2(d[:, 0], d[:, 1])
+    speed = rng.uniform(185.0, 200.0, n)
+    x0 = np.column_stack([pos, speed, heading])
+    return _ocp(x0, targets, horizon, CENTRAL_AREAS, SEPARATION_M)
+
+
 def cases(quick: bool) -> list[Case]:
     single = 8 if quick else 40
     central = 10 if quick else 25  # the 10 aircraft's conflicts start at the 7th solve
@@ -164,6 +202,10 @@ def cases(quick: bool) -> list[Case]:
     out += [Case(f"{n} ac N=15", converging(n), central, False) for n in (2, 10)]
     # a 50-aircraft solve takes seconds (the QP's factorization fills in): a few solves only
     out.append(Case("50 ac N=15", converging(50), 2 if quick else 5, False))
+    # issue 12's scale: a 100-aircraft QP took 3 s here, a 200-aircraft one ~1 min (each solve
+    # is several QPs): the fewest solves that still give a warm one, and one for 200
+    out.append(Case("100 ac N=15", crossing(100), 2, False))
+    out.append(Case("200 ac N=15", crossing(200), 1, False))
     return out
 
 
@@ -461,6 +503,10 @@ class Row:
     build_ms: float
     status: str
     extra: str  # max violation, or the objective difference to ours
+    # per solve, every solve of the loop (nan for IPOPT): QPs, and the median seconds spent
+    # building QPs, in the backend, and in the rest (line search rollouts, merit, KKT residual)
+    qps_per_solve: float = math.nan
+    split_s: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 def _ms(seconds: Sequence[float]) -> tuple[float, float]:
@@ -501,6 +547,12 @@ def ours_row(case: Case, label: str, loop: Loop) -> Row:
         status=_statuses([r.status.value for r in loop.results])
         + (f" elastic:{elastic}" if elastic else ""),
         extra=notes,
+        qps_per_solve=n_qp / len(loop.results),
+        split_s=(
+            statistics.median(r.build_time for r in loop.results),
+            statistics.median(r.solve_time for r in loop.results),
+            statistics.median(r.total_time - r.build_time - r.solve_time for r in loop.results),
+        ),
     )
 
 
@@ -559,6 +611,14 @@ def ipopt_row(ca: ModuleType, case: Case, loop: Loop, limit: int, repeat: int) -
     return IpoptRun(row, relative)
 
 
+def _split(split_s: tuple[float, float, float]) -> str:
+    """The median solve's time split build/backend/rest, in percent of their sum."""
+    total = sum(split_s)
+    if math.isnan(total) or total <= 0:
+        return "-"
+    return "/".join(f"{100 * part / total:.0f}" for part in split_s)
+
+
 def print_table(rows: Sequence[Row]) -> None:
     head = (
         "case",
@@ -571,6 +631,7 @@ def print_table(rows: Sequence[Row]) -> None:
         "it med/max",
         "ms/QP",
         "build ms/QP",
+        "build/QP/rest %",
         "status",
         "notes",
     )
@@ -586,13 +647,14 @@ def print_table(rows: Sequence[Row]) -> None:
             r.iterations,
             "-" if math.isnan(r.qp_ms) else f"{r.qp_ms:.2f}",
             "-" if math.isnan(r.build_ms) else f"{r.build_ms:.2f}",
+            _split(r.split_s),
             r.status,
             r.extra,
         )
         for r in rows
     ]
     widths = [max(len(line[c]) for line in [head, *body]) for c in range(len(head))]
-    numeric = {2, 3, 4, 5, 6, 8, 9}
+    numeric = {2, 3, 4, 5, 6, 8, 9, 10}
 
     def fmt(line: Sequence[str]) -> str:
         cells = [
@@ -686,9 +748,11 @@ def measure(
     out = Measured()
     started = time.perf_counter()
     for case in all_cases:
+        # from 100 aircraft the default backend only: a QP there takes seconds to a minute
+        chosen = backends if case.ocp.n_aircraft < 100 else backends[:1]
         loops = {
             b: receding(case.ocp, case.solves, sqp.SqpOptions(qp=b, fallback=None), wind, repeat)
-            for b in backends
+            for b in chosen
         }
         for backend, loop in loops.items():
             out.add(ours_row(case, backend, loop))
@@ -699,9 +763,10 @@ def measure(
                 out.add(ours_row(case, f"{backend} RTI", loop))
         if ca is not None:
             limit = case.solves if case.ocp.n_aircraft < 50 else min(case.solves, 3)
-            run = ipopt_row(ca, case, loops[backends[0]], limit, repeat)
-            out.add(run.row)
-            out.relative += run.relative
+            if case.ocp.n_aircraft <= IPOPT_MAX_AIRCRAFT:
+                run = ipopt_row(ca, case, loops[backends[0]], limit, repeat)
+                out.add(run.row)
+                out.relative += run.relative
         sys.stdout.flush()
         print(f"  {case.name} done ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
     return out
@@ -756,6 +821,48 @@ def targets(m: Measured, all_cases: Sequence[Case], primary: str) -> list[Target
     return out
 
 
+def slope(x: Sequence[float], y: Sequence[float]) -> float:
+    """The least-squares slope of log y against log x (nan for fewer than two points)."""
+    if len(x) < 2:
+        return math.nan
+    fit = np.polyfit(np.log(np.asarray(x, dtype=float)), np.log(np.asarray(y, dtype=float)), 1)
+    return float(fit[0])
+
+
+def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> None:
+    """Issue 12: time per solve against aircraft × horizon over the centralized cases with
+    separation, and the fitted growth slope (log-log least squares; 1 is linear)."""
+    points = [
+        (case, row)
+        for case in all_cases
+        for row in m.rows
+        if row.case == case.name
+        and row.solver == primary
+        and case.ocp.separation_m is not None
+        and case.ocp.n_aircraft > 1
+    ]
+    if not points:
+        return
+    print(f"\ngrowth with aircraft × N (separation cases, {primary}; warm medians):")
+    print("  case          n×N   ms/solve   QPs/solve     ms/QP  build/QP/rest ms per solve")
+    for case, row in points:
+        size = case.ocp.n_aircraft * case.ocp.horizon
+        build, backend, rest = (1e3 * t for t in row.split_s)
+        print(
+            f"  {case.name:12s} {size:5d} {row.median_ms:10.1f} {row.qps_per_solve:11.1f} "
+            f"{row.qp_ms:9.1f}  {build:.0f}/{backend:.0f}/{rest:.0f}"
+        )
+    sizes = [float(c.ocp.n_aircraft * c.ocp.horizon) for c, _ in points]
+    per_solve = slope(sizes, [r.median_ms for _, r in points])
+    per_qp = slope(sizes, [r.qp_ms for _, r in points])
+    large = [(s, r) for s, (c, r) in zip(sizes, points, strict=True) if c.ocp.n_aircraft >= 10]
+    tail = slope([s for s, _ in large], [r.median_ms for _, r in large])
+    print(
+        f"  slope of time per solve: {per_solve:.2f} (all), {tail:.2f} (≥ 10 aircraft); "
+        f"of time per QP: {per_qp:.2f}  (issue 12's target ≤ 1.3)"
+    )
+
+
 def profile_loop(case: Case, options: sqp.SqpOptions, wind: tuple[float, float]) -> None:
     profiler = cProfile.Profile()
     profiler.enable()
@@ -779,6 +886,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-ipopt", action="store_true", help="skip the CasADi/IPOPT rows")
     parser.add_argument(
+        "--cases", nargs="+", metavar="CASE", help="run only these cases, e.g. '50 ac N=15'"
+    )
+    parser.add_argument(
         "--wind",
         nargs=2,
         type=float,
@@ -801,6 +911,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     primary = backends[0]
     all_cases = cases(args.quick)
     by_name = {c.name: c for c in all_cases}
+    for name in args.cases or []:
+        if name not in by_name:
+            parser.error(f"--cases: no case {name!r}; cases: {', '.join(by_name)}")
+    if args.cases:
+        all_cases = [c for c in all_cases if c.name in args.cases]
     for name in args.profile:
         if name not in by_name:
             parser.error(f"--profile: no case {name!r}; cases: {', '.join(by_name)}")
@@ -839,6 +954,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, ok, value in results:
         verdict = "SKIP" if ok is None else ("PASS" if ok else "FAIL")
         print(f"  {verdict}  {name.ljust(width)}  {value}")
+    print_growth(measured, all_cases, primary)
     print(f"\nwall time {time.perf_counter() - started:.0f} s")
 
     for name in args.profile:
