@@ -9,6 +9,8 @@ that every run makes the same choice.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.ocp.scales import Array, IntArray
 from atcctl.model import dynamics
@@ -121,14 +123,20 @@ def tangent(
 
 
 def _circle_groups(centers: Array, radii: Array) -> IntArray:
-    """Connected groups of overlapping circles (a wall of circles is one obstacle)."""
+    """Connected groups of overlapping circles (a wall of circles is one obstacle), each
+    labelled by its lowest circle index.
+
+    The connected components of the overlap graph in one pass: label propagation took one
+    round per circle of the longest chain, each over all m² pairs (m³ for a wall)."""
     m = radii.size
-    group = np.arange(m, dtype=np.int64)
-    if m > 1:
-        d = np.linalg.norm(centers[:, None, :] - centers[None, :, :], axis=-1)
-        touch = d < radii[:, None] + radii[None, :]
-        for _ in range(m):  # label propagation: at most m rounds
-            group = np.min(np.where(touch, group[None, :], m), axis=1)
+    if m <= 1:
+        return np.arange(m, dtype=np.int64)
+    d = np.linalg.norm(centers[:, None, :] - centers[None, :, :], axis=-1)
+    touch = d < radii[:, None] + radii[None, :]
+    _, component = connected_components(sp.csr_matrix(touch), directed=False)
+    lowest = np.full(m, m, dtype=np.int64)
+    np.minimum.at(lowest, component, np.arange(m, dtype=np.int64))
+    group: IntArray = lowest[component]
     return group
 
 
@@ -159,13 +167,7 @@ def exit_side(
     cut = np.abs(along) < radii[None, :]  # the line across the track meets the circle
     lo = np.where(cut, lat - half, np.inf)
     hi = np.where(cut, lat + half, -np.inf)
-    # grow [low, high] from the point (0) over every chord that overlaps it
-    low = np.zeros(len(points))
-    high = np.zeros(len(points))
-    for _ in range(radii.size):
-        touching = cut & (lo <= high[:, None]) & (hi >= low[:, None])
-        low = np.minimum(low, np.min(np.where(touching, lo, 0.0), axis=1))
-        high = np.maximum(high, np.max(np.where(touching, hi, 0.0), axis=1))
+    low, high = _chord_union(lo, hi)
     # within a millimetre (rounding of sin/cos of the heading) it is a tie: right
     own = np.where((high <= -low + 1e-3)[:, None], right, -right)
 
@@ -184,6 +186,32 @@ def exit_side(
     use = in_group & deciding[leader]
     aligned = np.where((np.sum(right * own[leader], axis=1) >= 0)[:, None], right, -right)
     return np.where(use[:, None], aligned, own)
+
+
+def _chord_union(lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Per row, the interval [low, high] that grows from the point (0) over every chord
+    [lo, hi] (r, m) that overlaps it, directly or through other chords (closed intervals;
+    a chord not cut is [inf, −inf] and touches nothing).
+
+    A sweep: sorted by their low ends, with the point as the interval [0, 0], chords chain
+    while each starts at or before the running maximum of the high ends; the point's chain is
+    the union. Only min and max of the chords' own ends: exactly what growing the interval
+    round by round gave, without the m rounds over r × m (cubic in the circles)."""
+    r = lo.shape[0]
+    ends_lo = np.concatenate([lo, np.zeros((r, 1))], axis=1)  # the point is the last column
+    ends_hi = np.concatenate([hi, np.zeros((r, 1))], axis=1)
+    order = np.argsort(ends_lo, axis=1, kind="stable")
+    sorted_lo = np.take_along_axis(ends_lo, order, axis=1)
+    sorted_hi = np.take_along_axis(ends_hi, order, axis=1)
+    reach = np.maximum.accumulate(sorted_hi, axis=1)
+    breaks = np.zeros(sorted_lo.shape, dtype=bool)
+    breaks[:, 1:] = sorted_lo[:, 1:] > reach[:, :-1]
+    chain = np.cumsum(breaks, axis=1)
+    point = np.argmax(order == lo.shape[1], axis=1)
+    mine = chain == chain[np.arange(r), point][:, None]
+    low = np.min(np.where(mine, sorted_lo, 0.0), axis=1)
+    high = np.max(np.where(mine, sorted_hi, 0.0), axis=1)
+    return low, high
 
 
 def relative_track(heading_i: Array, heading_j: Array) -> Array:
