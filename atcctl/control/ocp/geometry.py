@@ -133,6 +133,8 @@ def _circle_groups(centers: Array, radii: Array) -> IntArray:
         return np.arange(m, dtype=np.int64)
     d = np.linalg.norm(centers[:, None, :] - centers[None, :, :], axis=-1)
     touch = d < radii[:, None] + radii[None, :]
+    if np.count_nonzero(touch) == m:  # only each circle itself: no groups (and no graph's cost)
+        return np.arange(m, dtype=np.int64)
     _, component = connected_components(sp.csr_matrix(touch), directed=False)
     lowest = np.full(m, m, dtype=np.int64)
     np.minimum.at(lowest, component, np.arange(m, dtype=np.int64))
