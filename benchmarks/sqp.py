@@ -9,7 +9,8 @@ Cases: scenario 4's OCP (examples/scenario4_compute.atc: one aircraft, c = 30 s,
 forbidden area on its path) at N = 15, 30, 60, and centralized OCPs with 2, 10 and 50 aircraft
 that converge on the centre of a circle (N = 15, c = 30 s, separation 5 nm, two forbidden areas),
 and with 100 and 200 aircraft of crossing traffic at the 50's density (issue 12; one or two
-solves each, the default backend only, IPOPT up to 100). The growth table at the end fits the
+solves each, the default backend only, IPOPT up to 100; run only when named in ``--cases``:
+they take many minutes). The growth table at the end fits the
 time per solve against aircraft × N over the cases with separation (``--cases`` runs a subset).
 
 Every case is a receding-horizon loop, as a layer runs it: solve, fly the first input for one
@@ -768,7 +769,17 @@ def measure(
                 out.add(run.row)
                 out.relative += run.relative
         sys.stdout.flush()
-        print(f"  {case.name} done ({time.perf_counter() - started:.0f} s)", file=sys.stderr)
+        # the table prints at the end; a long run that is stopped keeps these figures
+        figures = "; ".join(
+            f"{r.solver} median {r.median_ms:.0f} ms, cold {r.cold_ms:.0f} ms"
+            + ("" if math.isnan(r.qps_per_solve) else f", {r.qps_per_solve:.1f} QPs/solve")
+            for r in out.rows
+            if r.case == case.name
+        )
+        print(
+            f"  {case.name} done ({time.perf_counter() - started:.0f} s): {figures}",
+            file=sys.stderr,
+        )
     return out
 
 
@@ -916,6 +927,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--cases: no case {name!r}; cases: {', '.join(by_name)}")
     if args.cases:
         all_cases = [c for c in all_cases if c.name in args.cases]
+    else:
+        # 100 aircraft took 9 min here (with IPOPT), and one 200-aircraft solve over 25 min:
+        # they run when named, so that the default run stays a few minutes
+        all_cases = [c for c in all_cases if c.ocp.n_aircraft < 100]
     for name in args.profile:
         if name not in by_name:
             parser.error(f"--profile: no case {name!r}; cases: {', '.join(by_name)}")
