@@ -16,7 +16,7 @@ from atcctl.io.mcap_log import LogWriter, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.records import SolveStats
 from atcctl.model.resolve import derive_controller
-from atcctl.model.results import RunMetrics
+from atcctl.model.results import LayerCompute, RunMetrics
 from atcctl.model.scenario import Controller, Scenario
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress, RunResult, run
@@ -32,15 +32,7 @@ TIMING = (
     "solve_cpu_s",
     "total_cpu_s",
 )
-COMPUTE_TIMES = (
-    "total_s",
-    "mean_s",
-    "max_s",
-    "realtime_margin",
-    "cpu_total_s",
-    "cpu_mean_s",
-    "cpu_max_s",
-)
+COMPUTE_TIMES = LayerCompute.MEASURED
 
 
 def shortened(example: str, duration: str, replacement: str) -> Scenario:
