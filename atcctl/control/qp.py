@@ -70,6 +70,20 @@ class QpResult:
     solve_cpu_time: float  # s, CPU time of the calling thread (the backend runs in it)
 
 
+def _not_found(n: int, backend: Backend, seconds: float, cpu_seconds: float) -> QpResult:
+    """The result of a QP the backend could not solve (it raised, or gave no finite x)."""
+    return QpResult(
+        False,
+        np.zeros(n),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(n),
+        backend.name,
+        seconds,
+        cpu_seconds,
+    )
+
+
 def _solve_with(backend: Backend, qp: Qp) -> QpResult:
     n = qp.q.shape[0]
     G, h, lb, ub = qp.G, qp.h, qp.lb, qp.ub
@@ -107,15 +121,8 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
             # ends cleanly on it instead (atcctl/sim/run.py).
             raise
         except Exception:
-            return QpResult(
-                False,
-                np.zeros(n),
-                np.zeros(0),
-                np.zeros(0),
-                np.zeros(n),
-                backend.name,
-                time.perf_counter() - start,
-                time.thread_time() - start_cpu,
+            return _not_found(
+                n, backend, time.perf_counter() - start, time.thread_time() - start_cpu
             )
     elapsed = time.perf_counter() - start
     elapsed_cpu = time.thread_time() - start_cpu
@@ -123,16 +130,7 @@ def _solve_with(backend: Backend, qp: Qp) -> QpResult:
         bool(solution.found) and solution.x is not None and bool(np.all(np.isfinite(solution.x)))
     )
     if not found:
-        return QpResult(
-            False,
-            np.zeros(n),
-            np.zeros(0),
-            np.zeros(0),
-            np.zeros(n),
-            backend.name,
-            elapsed,
-            elapsed_cpu,
-        )
+        return _not_found(n, backend, elapsed, elapsed_cpu)
     x = np.asarray(solution.x, dtype=float)
     y = np.asarray(solution.y if solution.y is not None else np.zeros(qp.b.shape[0]), dtype=float)
     z_all = np.asarray(solution.z if solution.z is not None else np.zeros(G.shape[0]), dtype=float)
