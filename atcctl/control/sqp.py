@@ -16,7 +16,7 @@ hard problem: the result carries the status.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
@@ -24,6 +24,7 @@ import numpy as np
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
 from atcctl.control.ocp import STATE_SCALE, Array, Ocp, QpBuilder
+from atcctl.control.ocp.sparsity import near_pairs
 from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
@@ -33,6 +34,8 @@ MIN_STEP = 1.0 / 1024
 WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
+LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
+CURVATURE_TRIES = 2  # curved QPs dropped before the rest of the solve stays convex
 
 
 class SqpStatus(StrEnum):
@@ -130,41 +133,67 @@ def solve(
     steps — it is tried again from a few deterministic alternatives (each conflicting aircraft
     turning hard right, then hard left, at first), and the best plan is returned."""
     opts = options or SqpOptions()
-    first = _solve_once(ocp, guess, opts, costates)
+    first = _solve_screened(ocp, guess, opts, costates)
     if first.violation <= FEASIBLE_M or opts.mode is SqpMode.RTI or opts.restarts == 0:
         return first
-    best = first
-    total = first.total_time
-    build, solve_t, iterations = first.build_time, first.solve_time, first.iterations
-    total_cpu, build_cpu, solve_cpu = (
-        first.total_cpu_time,
-        first.build_cpu_time,
-        first.solve_cpu_time,
-    )
+    best, tried = first, [first]
     for alternative in _alternatives(ocp, first)[: opts.restarts]:
-        trial = _solve_once(ocp, alternative, opts, None)
-        total += trial.total_time
-        build += trial.build_time
-        solve_t += trial.solve_time
-        total_cpu += trial.total_cpu_time
-        build_cpu += trial.build_cpu_time
-        solve_cpu += trial.solve_cpu_time
-        iterations += trial.iterations
+        trial = _solve_screened(ocp, alternative, opts, None)
+        tried.append(trial)
         if (trial.violation, trial.objective) < (best.violation, best.objective):
             best = trial
         if best.violation <= FEASIBLE_M:
             break
+    return replace(_summed(best, tried), elastic=True)
+
+
+def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
+    """``result`` with the time and the QPs of all ``parts`` (the solves it was chosen from)."""
     return replace(
-        best,
-        total_time=total,
-        build_time=build,
-        solve_time=solve_t,
-        total_cpu_time=total_cpu,
-        build_cpu_time=build_cpu,
-        solve_cpu_time=solve_cpu,
-        iterations=iterations,
-        elastic=True,
+        result,
+        total_time=sum(p.total_time for p in parts),
+        build_time=sum(p.build_time for p in parts),
+        solve_time=sum(p.solve_time for p in parts),
+        total_cpu_time=sum(p.total_cpu_time for p in parts),
+        build_cpu_time=sum(p.build_cpu_time for p in parts),
+        solve_cpu_time=sum(p.solve_cpu_time for p in parts),
+        iterations=sum(p.iterations for p in parts),
+        elastic=any(p.elastic for p in parts),
     )
+
+
+def _solve_screened(
+    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+) -> SqpResult:
+    """One solve whose QPs have pair rows only where the start plan brings the pair near
+    (sparsity.prune): with many aircraft most pairs within reach never come near, and their
+    rows filled the QP's factorization. When the plan found violates the separation of a pair
+    at a step that had no row, the solve goes on from that plan with those rows added (the
+    plans screened by accumulate, so it ends)."""
+    start = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    near = [ocp.rollout(start)]
+    parts: list[SqpResult] = []
+    while True:
+        result = _solve_once(ocp, start, opts, costates, near)
+        parts.append(result)
+        if opts.mode is SqpMode.RTI or not _unscreened_conflicts(ocp, near, result.states):
+            break
+        near.append(result.states)
+        start, costates = result.inputs, result.costates
+    if len(parts) == 1:
+        return result
+    return _summed(result, parts)
+
+
+def _unscreened_conflicts(ocp: Ocp, near: Sequence[Array], states: Array) -> bool:
+    """Whether ``states`` violate the separation of a pair at a step that the plans in ``near``
+    gave no row."""
+    if ocp.separation_m is None or ocp.n_aircraft < 2:
+        return False
+    violated = ocp.violation_terms(states)["separation"] > FEASIBLE_M  # (pairs, N)
+    if not violated.any():
+        return False
+    return bool(np.any(violated & ~near_pairs(ocp, near)))
 
 
 def _alternatives(ocp: Ocp, result: SqpResult) -> list[Array]:
@@ -196,7 +225,11 @@ def _alternatives(ocp: Ocp, result: SqpResult) -> list[Array]:
 
 
 def _solve_once(
-    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+    ocp: Ocp,
+    guess: Array | None,
+    opts: SqpOptions,
+    costates: Array | None,
+    near: Sequence[Array] = (),
 ) -> SqpResult:
     start = time.perf_counter()
     start_cpu = time.thread_time()
@@ -208,7 +241,7 @@ def _solve_once(
         if costates is not None and costates.shape == shape
         else (ocp.adjoint_costates(inputs, states))
     )
-    builder = QpBuilder(ocp)
+    builder = QpBuilder(ocp, near)
     obj = ocp.objective_scale
     rho = 1.0  # merit penalty, raised to exceed the inequality multipliers
     elastic = False
@@ -225,28 +258,45 @@ def _solve_once(
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
-    while iterations < limit:
+    def qp_at(penalty: float | None, z: Array | None) -> tuple[Qp, QpResult]:
+        nonlocal build_time, build_cpu, solve_time, solve_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
-        in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
-        qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if in_elastic else None)
+        qp = builder.build(inputs, states, lam, penalty, z)
         build_time += time.perf_counter() - t0
         build_cpu += time.thread_time() - c0
         res = solve_qp(qp, opts.qp, opts.fallback)
         solve_time += res.solve_time
         solve_cpu += res.solve_cpu_time
+        return qp, res
+
+    multipliers: Array | None = None  # the last QP's inequality multipliers
+    # The circles' curvature (QpBuilder._circle_curvature) is for the local phase: after a full
+    # step to a feasible plan with a KKT residual below LOCAL_KKT, and after every curved step
+    # taken. Far from a solution its multipliers are large and its Hessian indefinite, and the
+    # steps it gives run to the input bounds. A curved QP that fails, whose step the model
+    # curves down along, or whose step the line search rejects, is dropped for the convex one;
+    # after CURVATURE_TRIES of them the rest of the solve stays convex.
+    local_phase = False
+    rejected = 0
+    while iterations < limit:
+        in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
+        penalty = ELASTIC_PENALTY if in_elastic else None
+        curved = local_phase and rejected < CURVATURE_TRIES
+        qp, res = qp_at(penalty, multipliers if curved else None)
+        if curved and (not res.found or float(res.x @ (qp.P @ res.x)) < 0.0):
+            # a backend that cannot take the indefinite Hessian, or a step along which the
+            # model curves down (it is not near a minimum): the convex QP
+            curved = False
+            rejected += 1
+            qp, res = qp_at(penalty, None)
         if not res.found and not in_elastic:
             elastic = True
-            t0, c0 = time.perf_counter(), time.thread_time()
-            qp = builder.build(inputs, states, lam, ELASTIC_PENALTY)
-            build_time += time.perf_counter() - t0
-            build_cpu += time.thread_time() - c0
-            res = solve_qp(qp, opts.qp, opts.fallback)
-            solve_time += res.solve_time
-            solve_cpu += res.solve_cpu_time
+            qp, res = qp_at(ELASTIC_PENALTY, None)
         iterations += 1
         if not res.found:
             status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
             break
+        multipliers = res.z
         backend = res.backend
         lam = -res.y.reshape(shape) / STATE_SCALE
         kkt = _kkt_residual(qp, res, builder.reference_point(inputs))
@@ -288,6 +338,17 @@ def _solve_once(
                 accepted = True
                 break
             t *= 0.5
+        if curved and not accepted:
+            rejected += 1
+            local_phase = False
+            continue
+        local_phase = (curved and accepted) or (
+            accepted
+            and t == 1.0
+            and watchdog is None
+            and kkt <= LOCAL_KKT
+            and ocp.violation(trial_states) <= FEASIBLE_M
+        )
         if watchdog is not None:
             saved_inputs, saved_states, left = watchdog
             if accepted and phi < merit(saved_inputs, saved_states):
@@ -316,7 +377,14 @@ def _solve_once(
             status = SqpStatus.RTI
             break
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
-        stagnated = watchdog is None and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
+        # A full curved step is a Newton step near the solution: a tiny decrease there is
+        # convergence, not a stall.
+        newton = curved and t == 1.0
+        stagnated = (
+            watchdog is None
+            and not newton
+            and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
+        )
 
     if status is not SqpStatus.FAILED:
         inputs, states = _polish(ocp, inputs, states, merit)

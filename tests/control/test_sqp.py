@@ -16,7 +16,7 @@ import pytest
 
 from atcctl.control import sqp
 from atcctl.control.backends import BACKENDS, DEFAULT_BACKEND, FALLBACK_BACKEND, backends_present
-from atcctl.control.ocp import Ocp, terminal_steps_for
+from atcctl.control.ocp import Ocp, QpBuilder, terminal_steps_for
 from atcctl.control.qp import QpBackendError, check_backend, installed_backends
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift
 from atcctl.model import dynamics
@@ -744,3 +744,68 @@ def test_a_backend_that_computes_costs_as_much_cpu_time_as_wall_time(
     # CPU time ≈ wall time; the wall time may exceed it by what other processes took meanwhile
     assert result.solve_cpu_time <= result.solve_time + 1e-3
     assert result.solve_cpu_time >= 0.5 * result.solve_time
+
+
+# --- active separation: the circles' curvature in the Hessian ---
+
+
+def crossing_pair(angle_deg: float) -> Ocp:
+    """AC1 flying east through the origin, AC2 through a point 1 km east of it at ``angle_deg``
+    to AC1's track; both 60 km before the crossing at 200 m/s, fixed speed: their separation is
+    active mid-horizon and the optimum slides along it."""
+    heading = math.radians(90.0 - angle_deg)
+    back = -60 * KM * np.array([math.sin(heading), math.cos(heading)])
+    return make_ocp(
+        [[-60 * KM, 0.0, 200.0, EAST], [back[0] + 1 * KM, back[1], 200.0, heading]],
+        [[600 * KM, 0.0], [600 * KM * math.sin(heading), 600 * KM * math.cos(heading)]],
+        horizon=15,
+        accel=0.0,
+        v_min=200.0,
+        v_max=200.0,
+        separation_m=9260.0,
+    )
+
+
+@pytest.mark.parametrize("angle_deg", [45.0, 60.0, 120.0])
+def test_a_crossing_pair_on_its_separation_converges_to_the_tolerance(angle_deg: float) -> None:
+    # Without the separation's curvature these ended "stalled": the QP's model overestimated the
+    # curvature along the circle, the steps halved each iteration and the merit function's
+    # decrease fell below its stall test with a KKT residual of 1e-4.
+    ocp = crossing_pair(angle_deg)
+    result = sqp.solve(ocp)
+    assert result.status is SqpStatus.SOLVED
+    assert result.kkt <= 1e-6
+    assert result.iterations <= 10
+    gap = np.linalg.norm(result.states[0, :, :2] - result.states[1, :, :2], axis=1)
+    assert gap.min() >= 9260.0 - 1e-3
+    assert gap.min() <= 9260.0 + 1.0  # active
+
+
+def test_the_qp_gets_each_pair_row_s_curvature_from_its_multiplier() -> None:
+    ocp = crossing_pair(60.0)
+    inputs = sqp.initial_guess(ocp)
+    states = ocp.rollout(inputs)
+    lam = ocp.adjoint_costates(inputs, states)
+    builder = QpBuilder(ocp)
+    plain = builder.build(inputs, states, lam, None)
+    (pairs,) = [b for b in builder.circle_rows if b.cols_j is not None]
+    z = np.zeros(plain.G.shape[0])
+    outside = np.flatnonzero(pairs.outside)
+    inside = np.flatnonzero(~pairs.outside)
+    assert outside.size and inside.size  # straight flight runs through the separation circle
+    z[pairs.rows] = 2.0
+    curved = builder.build(inputs, states, lam, None, z)
+    diff = (curved.P - plain.P).toarray()
+
+    expected = np.zeros_like(diff)
+    assert pairs.cols_j is not None
+    for r in outside:
+        t = pairs.tangent[r]
+        weight = -2.0 * 1000.0 / pairs.distance[r]  # z·L/‖d‖, positions in km
+        ci, cj = pairs.cols_i[r], pairs.cols_j[r]
+        for a, b, sign in ((ci, ci, 1), (cj, cj, 1), (ci, cj, -1), (cj, ci, -1)):
+            expected[np.ix_(a, b)] += sign * weight * np.outer(t, t)
+    np.testing.assert_allclose(diff, expected, rtol=1e-12, atol=1e-12)
+    # negative semidefinite: the feasible side of a circle is not convex
+    assert np.linalg.eigvalsh(diff).max() <= 1e-12
+    assert np.linalg.eigvalsh(diff).min() < 0

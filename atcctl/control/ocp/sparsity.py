@@ -8,10 +8,12 @@ only sums new values into place.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import NDArray
 
 from atcctl.control.ocp.problem import Ocp
 from atcctl.control.ocp.scales import Array, IntArray
@@ -30,9 +32,16 @@ class Rows:
     s_step: IntArray
 
 
-def prune(ocp: Ocp) -> Rows:
+SCREEN_MARGIN_M = 30_000.0  # pairs farther apart than δ + this on the plans screened by get no row
+
+
+def prune(ocp: Ocp, near: Sequence[Array] = ()) -> Rows:
     """The rows that can be active: every aircraft moves at most at max(v_0, v_max), so a circle
-    (or a pair) whose gap exceeds the distance it can close by step k gets no row at k."""
+    (or a pair) whose gap exceeds the distance it can close by step k gets no row at k.
+
+    With ``near`` (rolled-out plans, each (n, N+1, 4)), a pair row at step k is kept only where
+    some of those plans bring the pair within δ + SCREEN_MARGIN_M at k: the SQP screens by its
+    start plan, and solves again with the rows its plan then violates (sqp.py)."""
     n, big_n, h = ocp.n_aircraft, ocp.horizon, ocp.period_s
     reach_speed = np.maximum(ocp.x0[:, 2], ocp.v_max)  # (n,)
     t = h * np.arange(1, big_n + 1)  # time of state k
@@ -48,13 +57,28 @@ def prune(ocp: Ocp) -> Rows:
         i, j = np.triu_indices(n, 1)
         gap = np.linalg.norm(ocp.x0[i, :2] - ocp.x0[j, :2], axis=1) - ocp.separation_m
         reach = (reach_speed[i] + reach_speed[j])[:, None] * t[None, :]
-        pair, k = np.nonzero(gap[:, None] <= reach)
+        keep = gap[:, None] <= reach
+        if near:
+            keep &= near_pairs(ocp, near)
+        pair, k = np.nonzero(keep)
         s_i, s_j, s_step = (
             i[pair].astype(np.int64),
             j[pair].astype(np.int64),
             (k + 1).astype(np.int64),
         )
     return Rows(c_ac, c_step, c_area, s_i, s_j, s_step)
+
+
+def near_pairs(ocp: Ocp, near: Sequence[Array]) -> NDArray[np.bool_]:
+    """(pairs in np.triu_indices order, N): whether some plan in ``near`` brings the pair within
+    δ + SCREEN_MARGIN_M at state k (1..N)."""
+    assert ocp.separation_m is not None
+    i, j = np.triu_indices(ocp.n_aircraft, 1)
+    close = np.zeros((i.size, ocp.horizon), dtype=bool)
+    for plan in near:
+        d = np.linalg.norm(plan[i, 1:, :2] - plan[j, 1:, :2], axis=-1)
+        close |= d <= ocp.separation_m + SCREEN_MARGIN_M
+    return close
 
 
 def closest_approach_rows(ocp: Ocp, rows: Rows) -> IntArray:

@@ -8,7 +8,11 @@ it numbers the rows and decides in which order duplicate entries are summed, hen
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
+from numpy.typing import NDArray
 
 from atcctl.control.ocp.geometry import (
     PATH_GRID,
@@ -39,22 +43,35 @@ class QpBuilder:
     """Builds the QP of one solve at each SQP iterate. The pruned rows and the column layout are
     fixed for the solve; only values change between iterations."""
 
-    def __init__(self, ocp: Ocp) -> None:
+    def __init__(self, ocp: Ocp, near: Sequence[Array] = ()) -> None:
         self.ocp = ocp
         self.free_idx = np.flatnonzero(ocp.free)
         self.su = ocp.input_scale[self.free_idx]
         self.terms = l1_terms(ocp)
         self.layout = Layout.of(ocp.n_aircraft, ocp.horizon, self.free_idx.size, len(self.terms))
-        self.rows = prune(ocp)
+        self.rows = prune(ocp, near)
         self.cpa = closest_approach_rows(ocp, self.rows)
         self.obj = ocp.objective_scale
         self.patterns: dict[str, Pattern] = {}
+        # the circles' and pairs' tangent rows of the last QP built: where each lies in G, the
+        # columns of the positions it constrains, and its curvature per unit multiplier
+        self.circle_rows: list[_CircleRows] = []
 
-    def build(self, inputs: Array, states: Array, costates: Array, elastic: float | None) -> Qp:
+    def build(
+        self,
+        inputs: Array,
+        states: Array,
+        costates: Array,
+        elastic: float | None,
+        multipliers: Array | None = None,
+    ) -> Qp:
         """The QP at (inputs, states) with the dynamics' curvature weighted by ``costates``
-        (n, N, 4); with ``elastic`` = ρ, every inequality row gets a slack penalized by ρ."""
+        (n, N, 4); with ``elastic`` = ρ, every inequality row gets a slack penalized by ρ. With
+        ``multipliers`` (the previous QP's inequality multipliers: the rows are fixed for the
+        solve), the Hessian also has the curvature of the circles and pairs they hold."""
         eq = self._dynamics_rows(inputs, states)
         ineq = Inequalities()
+        self.circle_rows = []
         self._speed_rows(ineq, states)
         self._forbidden_rows(ineq, states)
         self._separation_rows(ineq, states)
@@ -62,6 +79,8 @@ class QpBuilder:
         self._setpoint_rows(ineq, states)
         self._l1_rows(ineq, inputs)
         q, p_mat = self._cost(inputs, states, costates)
+        if multipliers is not None:
+            self._circle_curvature(p_mat, multipliers)
         lb, ub = self._bounds(inputs)
         h_vec = np.concatenate(ineq.rhs) if ineq.rhs else np.zeros(0)
         if elastic is not None:
@@ -128,6 +147,7 @@ class QpBuilder:
         cols = self.layout.dx[rows.c_ac, rows.c_step - 1, :2]
         ineq.g.add(r[:, None], cols, -nrm)
         ineq.rhs.append((lhs - ocp.radii[rows.c_area]) / LENGTH_SCALE)
+        self.circle_rows.append(_CircleRows.of(r, nrm, lhs, ocp.radii[rows.c_area], cols, None))
 
     def _separation_rows(self, ineq: Inequalities, states: Array) -> None:
         """n·(p_i − p_j) ≥ δ at the samples, tangent across the relative track (head-on pairs
@@ -144,9 +164,13 @@ class QpBuilder:
             np.full(rows.s_i.size, ocp.separation_m),
         )
         r = ineq.block(rows.s_i.size, True)
-        ineq.g.add(r[:, None], lay.dx[rows.s_i, rows.s_step - 1, :2], -nrm)
-        ineq.g.add(r[:, None], lay.dx[rows.s_j, rows.s_step - 1, :2], nrm)
+        cols_i = lay.dx[rows.s_i, rows.s_step - 1, :2]
+        cols_j = lay.dx[rows.s_j, rows.s_step - 1, :2]
+        ineq.g.add(r[:, None], cols_i, -nrm)
+        ineq.g.add(r[:, None], cols_j, nrm)
         ineq.rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
+        radius = np.full(rows.s_i.size, ocp.separation_m)
+        self.circle_rows.append(_CircleRows.of(r, nrm, lhs, radius, cols_i, cols_j))
 
     def _closest_approach_rows(self, ineq: Inequalities, inputs: Array, states: Array) -> None:
         """The separation again, at each pair's closest approach within the interval before the
@@ -292,6 +316,34 @@ class QpBuilder:
             cols = np.concatenate([lay.dx[:, :-1, :], lay.du[:, 1:, :]], axis=-1)
             p_mat.add(cols[..., :, None], cols[..., None, :], hk)
 
+    def _circle_curvature(self, p_mat: Triplets, multipliers: Array) -> None:
+        """The Lagrangian's curvature of the circle and pair rows: z·∇²(R − ‖d‖) =
+        −z·ttᵀ/‖d‖ across the radial direction n (t ⊥ n), on the scaled positions (d = p − c,
+        or p_i − p_j). It is negative: the feasible side of a circle is not convex. Without it
+        the QP's model overestimates the curvature along the circle, and an SQP sliding along
+        an active separation converged linearly (halving its step each iteration) and stalled.
+        Only rows linearized at the radial point (outside the circle) have it: inside, the
+        row's normal is the lateral one (geometry.tangent), not the gradient of ‖d‖.
+
+        The QP's Hessian is then indefinite on the positions, yet its reduced Hessian (on the
+        dynamics' null space) is what an interior-point backend needs; a QP that fails with it
+        is rebuilt without (sqp.py)."""
+        for block in self.circle_rows:
+            z = multipliers[block.rows]
+            # ‖d‖ in m, the position variables and the rows in km: ∂²/∂p̃² of (R − ‖d‖)/L is
+            # −L·ttᵀ/‖d‖
+            weight = np.where(block.outside & (z > 0), -z * LENGTH_SCALE / block.distance, 0.0)
+            if not np.any(weight):
+                continue
+            tt = weight[:, None, None] * block.tangent[:, :, None] * block.tangent[:, None, :]
+            ci = block.cols_i
+            p_mat.add(ci[:, :, None], ci[:, None, :], tt)
+            if block.cols_j is not None:
+                cj = block.cols_j
+                p_mat.add(cj[:, :, None], cj[:, None, :], tt)
+                p_mat.add(ci[:, :, None], cj[:, None, :], -tt)
+                p_mat.add(cj[:, :, None], ci[:, None, :], -tt)
+
     def _bounds(self, inputs: Array) -> tuple[Array, Array]:
         """The input bounds on the input steps and the slacks' sign; states are free (their
         bounds are rows)."""
@@ -364,3 +416,30 @@ def _clip_psd(blocks: Array) -> Array:
     vals = np.maximum(vals, 0.0)
     clipped: Array = np.einsum("...ij,...j,...kj->...ik", vecs, vals, vecs)
     return clipped
+
+
+@dataclass(frozen=True)
+class _CircleRows:
+    """One block of tangent rows n·d ≥ R of a QP (d = p − c, or p_i − p_j): what their curvature
+    needs."""
+
+    rows: IntArray  # in G
+    tangent: Array  # (r, 2): t ⊥ n
+    distance: Array  # (r,) ‖d̄‖, m
+    outside: NDArray[np.bool_]  # linearized at the radial point
+    cols_i: IntArray  # (r, 2): the position columns of d's first term
+    cols_j: IntArray | None  # (r, 2): those of p_j, for a pair
+
+    @staticmethod
+    def of(
+        rows: IntArray,
+        nrm: Array,
+        lhs: Array,
+        radius: Array,
+        cols_i: IntArray,
+        cols_j: IntArray | None,
+    ) -> _CircleRows:
+        tangent = np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
+        # outside, n is radial and n·d̄ = ‖d̄‖ ≥ R (a row on the circle to within 1 mm counts)
+        outside = lhs >= radius - 1e-3
+        return _CircleRows(rows, tangent, np.maximum(lhs, 1.0), outside, cols_i, cols_j)
