@@ -35,7 +35,8 @@ WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
 LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
-CURVATURE_TRIES = 2  # curved QPs dropped before the rest of the solve stays convex
+KKT_FALLING = 0.6  # a KKT residual falling by this factor per iteration is converging
+CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
 
 class SqpStatus(StrEnum):
@@ -271,23 +272,31 @@ def _solve_once(
 
     multipliers: Array | None = None  # the last QP's inequality multipliers
     # The circles' curvature (QpBuilder._circle_curvature) is for the local phase: after a full
-    # step to a feasible plan with a KKT residual below LOCAL_KKT, and after every curved step
-    # taken. Far from a solution its multipliers are large and its Hessian indefinite, and the
-    # steps it gives run to the input bounds. A curved QP that fails, whose step the model
-    # curves down along, or whose step the line search rejects, is dropped for the convex one;
-    # after CURVATURE_TRIES of them the rest of the solve stays convex.
+    # step to a feasible plan with a KKT residual below ``local_kkt``, and after every curved
+    # step taken. Far from a solution its multipliers are large and its Hessian indefinite, and
+    # the steps it gives run to the input bounds. A curved QP that fails, whose step the model
+    # curves down along or that is CURVED_STEP_RATIO times the last step taken, is replaced by
+    # the convex QP; one whose step the line search rejects costs its iteration. Either way the
+    # local phase starts again only at half the KKT residual it failed at.
     local_phase = False
-    rejected = 0
+    local_kkt = LOCAL_KKT
+    previous_kkt = np.inf
+    last_step = np.inf
     while iterations < limit:
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
-        curved = local_phase and rejected < CURVATURE_TRIES
+        curved = local_phase
         qp, res = qp_at(penalty, multipliers if curved else None)
-        if curved and (not res.found or float(res.x @ (qp.P @ res.x)) < 0.0):
+        if curved and (
+            not res.found
+            or float(res.x @ (qp.P @ res.x)) < 0.0
+            or np.abs(builder.step_inputs(res.x)).max() > CURVED_STEP_RATIO * last_step
+        ):
             # a backend that cannot take the indefinite Hessian, or a step along which the
-            # model curves down (it is not near a minimum): the convex QP
+            # model curves down or that is far longer than the last (it is not near a
+            # minimum): the convex QP
             curved = False
-            rejected += 1
+            local_kkt = 0.5 * kkt  # the last iterate's: try again only closer
             qp, res = qp_at(penalty, None)
         if not res.found and not in_elastic:
             elastic = True
@@ -339,14 +348,14 @@ def _solve_once(
                 break
             t *= 0.5
         if curved and not accepted:
-            rejected += 1
+            local_kkt = 0.5 * kkt
             local_phase = False
             continue
         local_phase = (curved and accepted) or (
             accepted
             and t == 1.0
             and watchdog is None
-            and kkt <= LOCAL_KKT
+            and kkt <= local_kkt
             and ocp.violation(trial_states) <= FEASIBLE_M
         )
         if watchdog is not None:
@@ -372,17 +381,21 @@ def _solve_once(
             trial_states = ocp.rollout(trial)
             phi = merit(trial, trial_states)
         decrease = phi0 - phi
+        last_step = t * float(np.abs(du).max()) if accepted else last_step
         inputs, states = trial, trial_states
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
-        # A full curved step is a Newton step near the solution: a tiny decrease there is
-        # convergence, not a stall.
-        newton = curved and t == 1.0
+        # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step
+        # near the solution) or while the KKT residual still falls fast: the merit function is
+        # a sum over the aircraft, and with fifty its last decreases are below any threshold
+        # relative to it.
+        converging = (curved and t == 1.0) or kkt <= KKT_FALLING * previous_kkt
+        previous_kkt = kkt
         stagnated = (
             watchdog is None
-            and not newton
+            and not converging
             and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
         )
 

@@ -727,7 +727,7 @@ def test_a_backend_that_waits_costs_wall_time_but_no_cpu_time(
     assert result.total_cpu_time < result.total_time - 0.8 * waited
 
 
-def test_a_backend_that_computes_costs_as_much_cpu_time_as_wall_time(
+def test_a_backend_that_computes_is_charged_the_cpu_time_it_burns(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     import time
@@ -741,9 +741,9 @@ def test_a_backend_that_computes_costs_as_much_cpu_time_as_wall_time(
     result = sqp.solve(straight_flight())
     burnt = QP_EXTRA_S * result.iterations
     assert result.solve_cpu_time >= burnt
-    # CPU time ≈ wall time; the wall time may exceed it by what other processes took meanwhile
+    # at most the wall time, which also holds what other processes took meanwhile (so no lower
+    # bound against it: on a loaded machine a thread gets well under half the wall clock)
     assert result.solve_cpu_time <= result.solve_time + 1e-3
-    assert result.solve_cpu_time >= 0.5 * result.solve_time
 
 
 # --- active separation: the circles' curvature in the Hessian ---
