@@ -93,6 +93,13 @@ TARGET_SINGLE_MEDIAN = 15.0
 TARGET_SINGLE_MAX = 50.0
 TARGET_RTI = 5.0
 TARGET_TEN = 50.0
+# issue 12's (traffic scale)
+TARGET_TEN_MEDIAN = 30.0
+TARGET_TEN_MAX = 80.0
+TARGET_FIFTY_MEDIAN = 500.0
+TARGET_FIFTY_IPOPT = 0.25  # at most this fraction of IPOPT's median on the same problems
+TARGET_SLOPE = 1.3
+TARGET_RTI_FRACTION = 0.5  # of the full SQP's median
 
 
 # --- the cases ---
@@ -832,6 +839,59 @@ def targets(m: Measured, all_cases: Sequence[Case], primary: str) -> list[Target
     return out
 
 
+def targets_traffic(m: Measured, growth: float, primary: str) -> list[Target]:
+    """Issue 12's targets, on the primary backend."""
+    ten, fifty = ("10 ac N=15", primary), ("50 ac N=15", primary)
+    full, rti = ("1 ac N=60", primary), ("1 ac N=60", f"{primary} RTI")
+    ipopt = m.median.get(("50 ac N=15", "ipopt"))
+    ours = [r for r in m.rows if r.solver != "ipopt"]
+    stalled = [r.case + " " + r.solver for r in ours if "stalled" in r.status]
+    ran = {r.case for r in ours}
+    out: list[Target] = [
+        (
+            f"10 ac N=15 warm median ≤ {TARGET_TEN_MEDIAN:g} ms",
+            None if ten not in m.median else m.median[ten] <= TARGET_TEN_MEDIAN,
+            f"{m.median.get(ten, math.nan):.1f} ms",
+        ),
+        (
+            f"10 ac N=15 warm max ≤ {TARGET_TEN_MAX:g} ms",
+            None if ten not in m.max else m.max[ten] <= TARGET_TEN_MAX,
+            f"{m.max.get(ten, math.nan):.1f} ms",
+        ),
+        (
+            f"50 ac N=15 warm median ≤ {TARGET_FIFTY_MEDIAN:g} ms",
+            None if fifty not in m.median else m.median[fifty] <= TARGET_FIFTY_MEDIAN,
+            f"{m.median.get(fifty, math.nan):.0f} ms",
+        ),
+        (
+            f"50 ac N=15 ≤ {TARGET_FIFTY_IPOPT:g}× IPOPT's median",
+            None
+            if ipopt is None or fifty not in m.median
+            else m.median[fifty] <= TARGET_FIFTY_IPOPT * ipopt,
+            "no IPOPT" if ipopt is None else f"{m.median.get(fifty, math.nan) / ipopt:.2f}×",
+        ),
+        (
+            "100 and 200 aircraft cases ran",
+            {"100 ac N=15", "200 ac N=15"} <= ran,
+            ", ".join(sorted(c for c in ran if c.startswith(("100 ", "200 ")))) or "not run",
+        ),
+        (
+            f"growth slope ≤ {TARGET_SLOPE:g}",
+            None if math.isnan(growth) else growth <= TARGET_SLOPE,
+            f"{growth:.2f}",
+        ),
+        ("no 'stalled' in any case", not stalled, ", ".join(stalled) or "none"),
+        (
+            f"RTI ≤ {TARGET_RTI_FRACTION:g}× the full SQP (1 ac N=60 medians)",
+            None
+            if rti not in m.median or full not in m.median
+            else m.median[rti] <= TARGET_RTI_FRACTION * m.median[full],
+            f"{m.median.get(rti, math.nan):.1f} vs {m.median.get(full, math.nan):.1f} ms",
+        ),
+    ]
+    return out
+
+
 def slope(x: Sequence[float], y: Sequence[float]) -> float:
     """The least-squares slope of log y against log x (nan for fewer than two points)."""
     if len(x) < 2:
@@ -840,9 +900,9 @@ def slope(x: Sequence[float], y: Sequence[float]) -> float:
     return float(fit[0])
 
 
-def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> None:
+def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> float:
     """Issue 12: time per solve against aircraft × horizon over the centralized cases with
-    separation, and the fitted growth slope (log-log least squares; 1 is linear)."""
+    separation, and the fitted growth slope (log-log least squares; 1 is linear), returned."""
     points = [
         (case, row)
         for case in all_cases
@@ -853,7 +913,7 @@ def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> None:
         and case.ocp.n_aircraft > 1
     ]
     if not points:
-        return
+        return math.nan
     print(f"\ngrowth with aircraft × N (separation cases, {primary}; warm medians):")
     print("  case          n×N   ms/solve   QPs/solve     ms/QP  build/QP/rest ms per solve")
     for case, row in points:
@@ -872,6 +932,7 @@ def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> None:
         f"  slope of time per solve: {per_solve:.2f} (all), {tail:.2f} (≥ 10 aircraft); "
         f"of time per QP: {per_qp:.2f}  (issue 12's target ≤ 1.3)"
     )
+    return per_solve
 
 
 def profile_loop(case: Case, options: sqp.SqpOptions, wind: tuple[float, float]) -> None:
@@ -969,7 +1030,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, ok, value in results:
         verdict = "SKIP" if ok is None else ("PASS" if ok else "FAIL")
         print(f"  {verdict}  {name.ljust(width)}  {value}")
-    print_growth(measured, all_cases, primary)
+    growth = print_growth(measured, all_cases, primary)
+    print(f"\ntargets (issue 12; {primary}):")
+    for name, ok, value in targets_traffic(measured, growth, primary):
+        verdict = "SKIP" if ok is None else ("PASS" if ok else "FAIL")
+        print(f"  {verdict}  {name.ljust(width)}  {value}")
     print(f"\nwall time {time.perf_counter() - started:.0f} s")
 
     for name in args.profile:

@@ -21,10 +21,12 @@ from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
-from atcctl.control.ocp import STATE_SCALE, Array, Ocp, QpBuilder
-from atcctl.control.ocp.sparsity import near_pairs
+from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
+from atcctl.control.ocp.sparsity import conflict_clusters, near_pairs
 from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
@@ -36,6 +38,7 @@ ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inpu
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
 LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
 KKT_FALLING = 0.6  # a KKT residual falling by this factor per iteration is converging
+SCREEN_PASSES = 4  # solves with screened pair rows before one with every row within reach
 CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
 
@@ -129,11 +132,113 @@ def solve(
     options: SqpOptions | None = None,
     costates: Array | None = None,
 ) -> SqpResult:
-    """Solve from ``guess`` (default: straight flight). When that ends infeasible — the SQP is
+    """Solve from ``guess`` (default: straight flight).
+
+    The aircraft that no pair row joins (sparsity.conflict_clusters: pairs that the start
+    plan does not bring within δ + 30 km) are independent problems, each solved alone: the
+    cost is a sum over the aircraft and only separation couples them. When the plans found
+    bring two clusters' aircraft into conflict, those clusters are solved again together,
+    from the plans found, until no conflict is left between clusters."""
+    opts = options or SqpOptions()
+    start = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    groups = conflict_clusters(ocp, [ocp.rollout(start)])
+    if len(groups) == 1:
+        return _solve_joint(ocp, guess, opts, costates)
+    solved: dict[tuple[int, ...], SqpResult] = {}
+    parts: list[SqpResult] = []
+    inputs, lam = start, costates
+    while True:
+        for group in groups:
+            if tuple(group) not in solved:
+                sub_lam = None if lam is None else lam[group]
+                result = _solve_joint(ocp.subset(group), inputs[group], opts, sub_lam)
+                solved[tuple(group)] = result
+                parts.append(result)
+        merged = _merged(ocp, [(g, solved[tuple(g)]) for g in groups], parts)
+        joined = _joined_clusters(ocp, groups, merged.states)
+        if joined is None:
+            return merged
+        groups, inputs, lam = joined, merged.inputs, merged.costates
+
+
+# the status of a solve made of several: the worst of its parts'
+_WORST_FIRST = (
+    SqpStatus.FAILED,
+    SqpStatus.MAX_ITERATIONS,
+    SqpStatus.STALLED,
+    SqpStatus.RTI,
+    SqpStatus.SOLVED,
+)
+
+
+def _merged(
+    ocp: Ocp, results: Sequence[tuple[IntArray, SqpResult]], parts: Sequence[SqpResult]
+) -> SqpResult:
+    """One result from the clusters' ``results`` (each with its aircraft), with the time and
+    QPs of all ``parts`` (every cluster solve, also those superseded by a joint one)."""
+    n, big_n = ocp.n_aircraft, ocp.horizon
+    inputs, states, costates = (
+        np.zeros((n, big_n, 2)),
+        np.zeros((n, big_n + 1, 4)),
+        np.zeros((n, big_n, 4)),
+    )
+    for group, r in results:
+        inputs[group], states[group], costates[group] = r.inputs, r.states, r.costates
+    status = min((r.status for _, r in results), key=_WORST_FIRST.index)
+    return _summed(
+        SqpResult(
+            status=status,
+            inputs=inputs,
+            states=states,
+            objective=ocp.cost(inputs, states),
+            violation=ocp.violation(states),
+            kkt=max(r.kkt for _, r in results),
+            iterations=0,
+            build_time=0.0,
+            solve_time=0.0,
+            total_time=0.0,
+            build_cpu_time=0.0,
+            solve_cpu_time=0.0,
+            total_cpu_time=0.0,
+            elastic=any(r.elastic for _, r in results),
+            backend=results[0][1].backend,
+            costates=costates,
+        ),
+        parts,
+    )
+
+
+def _joined_clusters(ocp: Ocp, groups: Sequence[IntArray], states: Array) -> list[IntArray] | None:
+    """The clusters with every two whose aircraft ``states`` bring into conflict joined (in the
+    order of their first aircraft), or None when there is no such pair."""
+    assert ocp.separation_m is not None
+    label = np.zeros(ocp.n_aircraft, dtype=np.int64)
+    for k, group in enumerate(groups):
+        label[group] = k
+    i, j = np.triu_indices(ocp.n_aircraft, 1)
+    violated = ocp.violation_terms(states)["separation"].max(axis=1) > FEASIBLE_M
+    across = violated & (label[i] != label[j])
+    if not across.any():
+        return None
+    graph = sp.csr_matrix(
+        (np.ones(int(across.sum())), (label[i[across]], label[j[across]])),
+        shape=(len(groups), len(groups)),
+    )
+    _, component = connected_components(graph, directed=False)
+    joined = [
+        np.sort(np.concatenate([g for g, c in zip(groups, component, strict=True) if c == k]))
+        for k in np.unique(component)
+    ]
+    return sorted(joined, key=lambda g: int(g[0]))
+
+
+def _solve_joint(
+    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+) -> SqpResult:
+    """Solve all the aircraft together from ``guess``. When that ends infeasible — the SQP is
     a local method, and a plan through a 2 km gap cannot become a plan around an area by small
     steps — it is tried again from a few deterministic alternatives (each conflicting aircraft
     turning hard right, then hard left, at first), and the best plan is returned."""
-    opts = options or SqpOptions()
     first = _solve_screened(ocp, guess, opts, costates)
     if first.violation <= FEASIBLE_M or opts.mode is SqpMode.RTI or opts.restarts == 0:
         return first
@@ -175,9 +280,16 @@ def _solve_screened(
     near = [ocp.rollout(start)]
     parts: list[SqpResult] = []
     while True:
-        result = _solve_once(ocp, start, opts, costates, near)
+        # after SCREEN_PASSES, every row within reach (a guard: each pass covers the pairs its
+        # plan violates, so they cannot come back uncovered)
+        screen = near if len(near) <= SCREEN_PASSES else []
+        result = _solve_once(ocp, start, opts, costates, screen)
         parts.append(result)
-        if opts.mode is SqpMode.RTI or not _unscreened_conflicts(ocp, near, result.states):
+        if (
+            opts.mode is SqpMode.RTI
+            or not screen
+            or not _unscreened_conflicts(ocp, near, result.states)
+        ):
             break
         near.append(result.states)
         start, costates = result.inputs, result.costates

@@ -125,3 +125,48 @@ def test_closest_approach_changes_nothing_for_one_aircraft() -> None:
     a = sqp.solve(ocp)
     b = sqp.solve(dataclasses.replace(ocp, closest_approach=True))
     assert np.array_equal(a.inputs, b.inputs)
+
+
+def test_conflict_clusters_group_the_aircraft_that_pair_rows_join() -> None:
+    from atcctl.control.ocp.sparsity import conflict_clusters
+
+    km = 1000.0
+    east, west = math.pi / 2, -math.pi / 2
+    # 0 and 1 head-on; 2 far north alone; 3 and 4 head-on far south
+    ocp = make_ocp(
+        [
+            [0, 0, 200, east],
+            [100 * km, 0, 200, west],
+            [0, 300 * km, 200, east],
+            [0, -300 * km, 200, east],
+            [100 * km, -300 * km, 200, west],
+        ],
+        np.array(
+            [[100 * km, 0], [0, 0], [100 * km, 300 * km], [100 * km, -300 * km], [0, -300 * km]]
+        ),
+        horizon=12,
+        separation_m=9260.0,
+    )
+    plan = ocp.rollout(np.zeros((5, 12, 2)))
+    groups = conflict_clusters(ocp, [plan])
+    assert [g.tolist() for g in groups] == [[0, 1], [2], [3, 4]]
+    assert [
+        g.tolist() for g in conflict_clusters(dataclasses.replace(ocp, separation_m=None), [plan])
+    ] == [[0, 1, 2, 3, 4]]
+
+
+def test_subset_keeps_the_chosen_aircraft_and_their_setpoints() -> None:
+    ocp = make_ocp(
+        np.array([[0, 0, 200, 0.0], [1000, 0, 200, 0.0], [2000, 0, 200, 0.0]]),
+        np.array([[0, 1e5], [1000, 1e5], [2000, 1e5]]),
+        setpoints=[(0, 2, (0.0, 12000.0), 500.0), (2, 3, (2000.0, 18000.0), 400.0)],
+    )
+    sub = ocp.subset(np.array([0, 2]))
+    assert sub.n_aircraft == 2
+    np.testing.assert_array_equal(sub.x0, ocp.x0[[0, 2]])
+    np.testing.assert_array_equal(sub.targets, ocp.targets[[0, 2]])
+    assert sub.sp_aircraft.tolist() == [0, 1]
+    assert sub.sp_step.tolist() == [2, 3]
+    np.testing.assert_array_equal(sub.sp_radius, [500.0, 400.0])
+    only_second = ocp.subset(np.array([1]))
+    assert only_second.sp_aircraft.size == 0

@@ -809,3 +809,44 @@ def test_the_qp_gets_each_pair_row_s_curvature_from_its_multiplier() -> None:
     # negative semidefinite: the feasible side of a circle is not convex
     assert np.linalg.eigvalsh(diff).max() <= 1e-12
     assert np.linalg.eigvalsh(diff).min() < 0
+
+
+# --- conflict clusters: independent groups of aircraft solved alone ---
+
+
+def two_head_on_pairs(gap_km: float) -> Ocp:
+    """Two copies of head_on_pair(), the second ``gap_km`` north of the first."""
+    one = head_on_pair()
+    north = np.array([0.0, gap_km * KM])
+    x0 = np.concatenate([one.x0, one.x0 + np.concatenate([north, [0.0, 0.0]])])
+    return dataclasses.replace(
+        one,
+        x0=x0,
+        targets=np.concatenate([one.targets, one.targets + north]),
+        u_prev=np.zeros((4, 2)),
+    )
+
+
+def test_far_apart_conflicts_are_solved_alone_with_the_plans_of_each_alone() -> None:
+    ocp = two_head_on_pairs(200.0)
+    result = sqp.solve(ocp)
+    first = sqp.solve(ocp.subset(np.array([0, 1])))
+    second = sqp.solve(ocp.subset(np.array([2, 3])))
+
+    assert result.status is SqpStatus.SOLVED
+    assert np.array_equal(result.inputs, np.concatenate([first.inputs, second.inputs]))
+    assert np.array_equal(result.states, np.concatenate([first.states, second.states]))
+    assert result.objective == pytest.approx(first.objective + second.objective, rel=1e-12)
+    assert result.iterations == first.iterations + second.iterations
+    assert result.violation <= 1e-3
+
+
+def test_clusters_whose_plans_conflict_are_joined() -> None:
+    ocp = two_head_on_pairs(200.0)
+    groups = [np.array([0, 1]), np.array([2]), np.array([3])]
+    states = ocp.rollout(sqp.initial_guess(ocp))
+    # aircraft 2 and 3 fly head-on into each other: their clusters join, 0-1 stays
+    joined = sqp._joined_clusters(ocp, groups, states)
+    assert joined is not None
+    assert [g.tolist() for g in joined] == [[0, 1], [2, 3]]
+    assert sqp._joined_clusters(ocp, [np.array([0, 1]), np.array([2, 3])], states) is None

@@ -13,7 +13,7 @@ The QP that linearizes it at an iterate is built in transcription.py.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -103,6 +103,24 @@ class Ocp:
         if np.any(self.sp_step < 1) or np.any(self.sp_step > self.horizon):
             raise ValueError(f"setpoint steps must lie in 1..{self.horizon}, found {self.sp_step}")
 
+    def subset(self, aircraft: IntArray) -> Ocp:
+        """The problem of these aircraft alone (indices into this one, in this order): their
+        states, targets and setpoints; the circles and the separation unchanged."""
+        renumber = np.full(self.n_aircraft, -1, dtype=np.int64)
+        renumber[aircraft] = np.arange(aircraft.size, dtype=np.int64)
+        sp = renumber[self.sp_aircraft] >= 0
+        return replace(
+            self,
+            x0=self.x0[aircraft],
+            targets=self.targets[aircraft],
+            u_prev=self.u_prev[aircraft],
+            target_step=None if self.target_step is None else self.target_step[aircraft],
+            sp_aircraft=renumber[self.sp_aircraft[sp]],
+            sp_step=self.sp_step[sp],
+            sp_center=self.sp_center[sp],
+            sp_radius=self.sp_radius[sp],
+        )
+
     @property
     def terminal(self) -> IntArray:
         """(n,) state index of each aircraft's terminal cost."""
@@ -166,17 +184,24 @@ class Ocp:
             d = np.linalg.norm(p[:, :, None, :] - self.centers, axis=-1)
             out["forbidden"] = np.maximum(0.0, self.radii - d)
         if self.separation_m is not None and self.n_aircraft > 1:
-            i, j = np.triu_indices(self.n_aircraft, 1)
-            d = np.linalg.norm(p[i] - p[j], axis=-1)
-            if self.closest_approach:
-                d = np.minimum(d, self._closest_approaches(states, i, j))
-            out["separation"] = np.maximum(0.0, self.separation_m - d)
+            out["separation"] = np.maximum(0.0, self.separation_m - self.pair_distances(states))
         if self.sp_step.size:
             q = states[self.sp_aircraft, self.sp_step, :2]
             out["setpoints"] = np.maximum(
                 0.0, np.linalg.norm(q - self.sp_center, axis=1) - self.sp_radius
             )
         return out
+
+    def pair_distances(self, states: Array) -> Array:
+        """(pairs in np.triu_indices order, N): each pair's distance at state k (1..N), or with
+        `closest_approach` on, the smaller of that and its closest approach in the interval
+        before (where it can be below δ: see _closest_approaches)."""
+        i, j = np.triu_indices(self.n_aircraft, 1)
+        p = states[:, 1:, :2]
+        d: Array = np.linalg.norm(p[i] - p[j], axis=-1)
+        if self.closest_approach and self.separation_m is not None:
+            d = np.minimum(d, self._closest_approaches(states, i, j))
+        return d
 
     def interval_inputs(self, states: Array) -> Array:
         """The held inputs (n, N, 2) that connect a rolled-out plan's samples."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.ocp.problem import Ocp
 from atcctl.control.ocp.scales import Array, IntArray
@@ -32,7 +33,7 @@ class Rows:
     s_step: IntArray
 
 
-SCREEN_MARGIN_M = 30_000.0  # pairs farther apart than δ + this on the plans screened by get no row
+SCREEN_MARGIN_M = 10_000.0  # pairs farther apart than δ + this on the plans screened by get no row
 
 
 def prune(ocp: Ocp, near: Sequence[Array] = ()) -> Rows:
@@ -71,14 +72,32 @@ def prune(ocp: Ocp, near: Sequence[Array] = ()) -> Rows:
 
 def near_pairs(ocp: Ocp, near: Sequence[Array]) -> NDArray[np.bool_]:
     """(pairs in np.triu_indices order, N): whether some plan in ``near`` brings the pair within
-    δ + SCREEN_MARGIN_M at state k (1..N)."""
+    δ + SCREEN_MARGIN_M at state k (1..N), or with `closest_approach` on, in the interval before
+    it (Ocp.pair_distances: a pair that a plan violates is near in that plan)."""
     assert ocp.separation_m is not None
-    i, j = np.triu_indices(ocp.n_aircraft, 1)
-    close = np.zeros((i.size, ocp.horizon), dtype=bool)
+    n_pairs = ocp.n_aircraft * (ocp.n_aircraft - 1) // 2
+    close = np.zeros((n_pairs, ocp.horizon), dtype=bool)
     for plan in near:
-        d = np.linalg.norm(plan[i, 1:, :2] - plan[j, 1:, :2], axis=-1)
-        close |= d <= ocp.separation_m + SCREEN_MARGIN_M
+        close |= ocp.pair_distances(plan) <= ocp.separation_m + SCREEN_MARGIN_M
     return close
+
+
+def conflict_clusters(ocp: Ocp, near: Sequence[Array]) -> list[IntArray]:
+    """The aircraft in groups that no pair row joins (prune with ``near``): independent
+    problems, each its aircraft's indices in ascending order, the groups ordered by their
+    first aircraft. One group when the problem has no separation."""
+    n = ocp.n_aircraft
+    if ocp.separation_m is None or n < 2:
+        return [np.arange(n, dtype=np.int64)]
+    rows = prune(ocp, near)
+    graph = sp.csr_matrix(
+        (np.ones(rows.s_i.size), (rows.s_i, rows.s_j)), shape=(n, n), dtype=np.float64
+    )
+    count, label = connected_components(graph, directed=False)
+    # components are labelled in order of their lowest aircraft
+    order = np.argsort(label, kind="stable")
+    bounds = np.cumsum(np.bincount(label, minlength=count))[:-1]
+    return [group.astype(np.int64) for group in np.split(order, bounds)]
 
 
 def closest_approach_rows(ocp: Ocp, rows: Rows) -> IntArray:
