@@ -14,7 +14,10 @@ from atcctl.lang.schema import BLOCK_EXAMPLES, SCHEMAS
 from atcctl.lang.settings import Collector, merge
 from atcctl.lang.values import Bound, Raw, Values, shown
 from atcctl.model.scenario import (
+    NO_DELAY,
     Aircraft,
+    Delay,
+    DelayMode,
     Discretization,
     ForbiddenArea,
     LayerDef,
@@ -172,6 +175,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
     separation = v.switch("separation")
     model = v.choice("model")
     closest = v.flag("closest_approach")
+    delay = v.word_or_millis("delay")
     weights = _weights(v.nested("weights"))
     sqp = _sqp(v.nested("sqp"))
     if speed is not None and speed.low <= 0:
@@ -210,6 +214,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         "separation": separation,
         "model": model,
         "closest_approach": closest,
+        "delay": delay,
     }
     if v.broken(read):
         return None
@@ -227,10 +232,17 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         model=Discretization(model) if model is not None else Discretization.EXACT,
         sqp=sqp,
         closest_approach=closest is True,
+        delay=_delay(delay),
         extends=b.extends,
         span=b.head_span,
         spans=v.spans(),
     )
+
+
+def _delay(value: str | int | None) -> Delay:
+    if isinstance(value, int):
+        return Delay(DelayMode.FIXED, value)
+    return Delay(DelayMode(value)) if value is not None else NO_DELAY
 
 
 def _weights(v: Values) -> Weights | None:

@@ -22,6 +22,7 @@ class ValueKind(Enum):
     NUMBER = "a number"
     BOOL = "on or off"
     SWITCH = "on, off or a length"
+    WORD_OR_TIME = "one of the listed words or a time"
     CHOICE = "one of the listed words"
     REF = "a layer name"
     WORD = "a name"
@@ -47,6 +48,8 @@ class Key:
             return f"{article(str(self.dimension))} or {article(str(self.dimension))} range"
         if self.kind is ValueKind.CHOICE:
             return " or ".join(f"'{c}'" for c in self.choices)
+        if self.kind is ValueKind.WORD_OR_TIME:
+            return ", ".join(f"'{c}'" for c in self.choices) + " or a time"
         return str(self.kind.value)
 
 
@@ -103,6 +106,7 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("separation", ValueKind.SWITCH, "separation 11 km", _L),
         Key("model", ValueKind.CHOICE, "model exact", choices=("exact", "euler")),
         Key("closest_approach", ValueKind.BOOL, "closest_approach on"),
+        Key("delay", ValueKind.WORD_OR_TIME, "delay 2 s", _T, choices=("off", "measured")),
         Key("sqp", ValueKind.BLOCK, "sqp { mode full  tolerance 1e-6 }", block="sqp"),
     ),
     "weights": _keys(

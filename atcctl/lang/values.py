@@ -113,7 +113,9 @@ class Values:
 
     def millis(self, key: str) -> int | None:
         """A positive time as exact integer milliseconds (the scheduler's clock)."""
-        seconds = self.quantity(key, Bound.POSITIVE)
+        return self._whole_ms(key, self.quantity(key, Bound.POSITIVE))
+
+    def _whole_ms(self, key: str, seconds: float | None) -> int | None:
         if seconds is None:
             return None
         ms = seconds * 1000.0
@@ -202,6 +204,45 @@ class Values:
             return None
         on = self._on_off(spec, value)
         return None if on is None else Switch(on, None)
+
+    def word_or_millis(self, key: str) -> str | int | None:
+        """One of the schema's words for the key, or a positive time as exact integer ms."""
+        found = self._written(key, ValueKind.WORD_OR_TIME)
+        if found is None:
+            return None
+        spec, value = found
+        if isinstance(value, ast.Word):
+            if value.name in spec.choices:
+                return value.name
+            guess = did_you_mean(value.name, spec.choices)
+            words = ", ".join(f"{key} {c}" for c in spec.choices)
+            self.report.error(
+                "E114",
+                f"'{key}' in {self.owner} is {spec.expects()}, found '{value.name}'",
+                value.span,
+                (
+                    f"did you mean '{guess}'?"
+                    if guess
+                    else f"write {words}, or a time: {spec.example}"
+                ),
+            )
+            return None
+        if not isinstance(value, ast.Number):
+            self._wrong_kind(spec, value)
+            return None
+        seconds = self._quantity(spec, value)
+        if seconds is None:
+            return None
+        if not seconds > 0:
+            self.report.error(
+                "E112",
+                f"'{key}' in {self.owner} must be positive, found "
+                f"{value.text} {value.unit or ''}".rstrip(),
+                value.span,
+                f"use a time greater than zero, or write {key} {spec.choices[0]}",
+            )
+            return None
+        return self._whole_ms(key, seconds)
 
     def choice(self, key: str) -> str | None:
         """One of the schema's words for the key."""

@@ -56,6 +56,7 @@ def resolve_layer(
         closest_approach=defn.closest_approach,
         separation_m=defn.separation_m,
         definition=defn,
+        delay=defn.delay,
     )
 
 

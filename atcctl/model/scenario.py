@@ -123,6 +123,33 @@ class SqpSettings:
     qp: str | None = None  # a qpsolvers backend name; None: the project's default
 
 
+class DelayMode(StrEnum):
+    OFF = "off"
+    MEASURED = "measured"
+    FIXED = "fixed"
+
+
+@dataclass(frozen=True)
+class Delay:
+    """When a layer's plan takes effect (`delay`): at the instant it was computed from (off, the
+    thesis's assumption), after the solve's measured CPU time, or after a fixed ``fixed_ms``."""
+
+    mode: DelayMode = DelayMode.OFF
+    fixed_ms: int | None = None  # with mode FIXED: the latency, ms (≥ 1)
+
+    @property
+    def off(self) -> bool:
+        return self.mode is DelayMode.OFF
+
+    def __str__(self) -> str:
+        if self.mode is DelayMode.FIXED:
+            return f"{self.fixed_ms} ms"
+        return str(self.mode)
+
+
+NO_DELAY = Delay()
+
+
 class Role(StrEnum):
     SINGLE = "single"
     GLOBAL = "global"
@@ -150,6 +177,7 @@ class LayerDef:
     sqp: SqpSettings = SqpSettings()
     # separation also at each interval's closest point of approach on the predicted paths
     closest_approach: bool = False
+    delay: Delay = NO_DELAY
     extends: str | None = None
     span: Span | None = field(default=None, compare=False)
     spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
@@ -177,6 +205,7 @@ class Layer:
     closest_approach: bool
     separation_m: float | None  # the layer's own minimum; None: the scenario's δ
     definition: LayerDef = field(compare=False, repr=False)
+    delay: Delay = NO_DELAY  # when its plans take effect (docs/control.md, "Compute delay")
 
     @property
     def period_s(self) -> float:

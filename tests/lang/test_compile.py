@@ -9,8 +9,18 @@ from pathlib import Path
 import pytest
 
 from atcctl.lang.compile import compile_source
+from atcctl.model.overrides import Override
 from atcctl.model.resolve import derive_controller
-from atcctl.model.scenario import BiLevel, Discretization, Role, Scenario, SingleLevel, Target
+from atcctl.model.scenario import (
+    BiLevel,
+    Delay,
+    DelayMode,
+    Discretization,
+    Role,
+    Scenario,
+    SingleLevel,
+    Target,
+)
 from tests.conftest import EXAMPLES, ROOT, SPEC
 
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -398,3 +408,89 @@ def test_derived_single_level_controllers_drop_the_global_layers_margin() -> Non
     assert isinstance(sl_dc, SingleLevel) and sl_dc.layer.separation_m == 9480.0
     blc = derive_controller(s, "blc")
     assert isinstance(blc, BiLevel) and blc.global_layer.separation_m == 14_600.0
+
+
+def delay_layer(value: str) -> str:
+    return (
+        AC + f"layer L {{ period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s delay {value} }}\n"
+        "controller c { layer L }\n"
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "expected"),
+    [
+        ("off", Delay()),
+        ("measured", Delay(DelayMode.MEASURED)),
+        ("2 s", Delay(DelayMode.FIXED, 2000)),
+        ("250ms", Delay(DelayMode.FIXED, 250)),
+        ("1 min", Delay(DelayMode.FIXED, 60_000)),
+    ],
+)
+def test_a_layers_delay(value: str, expected: Delay) -> None:
+    s = from_text(delay_layer(value))
+    spec = s.controllers[0]
+    assert isinstance(spec, SingleLevel)
+    assert s.layers[0].delay == expected and spec.layer.delay == expected
+
+
+def test_delay_is_off_unless_set_and_inherited_through_extends() -> None:
+    s = from_text(
+        AC + "layer a { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s }\n"
+        "layer b extends a { delay 2 s }\n"
+        "layer c extends b { period 10 s }\n"
+        "layer d extends c { delay off }\n"
+        "controller blc { global a local b setpoints { radius 2 km } }\n"
+    )
+    found = {layer.name: layer.delay for layer in s.layers}
+    assert found == {
+        "a": Delay(),
+        "b": Delay(DelayMode.FIXED, 2000),
+        "c": Delay(DelayMode.FIXED, 2000),
+        "d": Delay(),
+    }
+    for name in ("sl-dc", "sl-ac", "sl-rc"):  # derived layers keep their layer's delay
+        spec = derive_controller(s, name)
+        assert isinstance(spec, SingleLevel)
+        assert spec.layer.delay == (found["b"] if name == "sl-dc" else Delay()), name
+
+
+def test_a_delay_override_is_in_seconds_or_a_word() -> None:
+    cases = (("2", Delay(DelayMode.FIXED, 2000)), ("measured", Delay(DelayMode.MEASURED)))
+    for value, expected in cases:
+        s = compile_source(delay_layer("off"), "t.atc", [Override("L", ("delay",), value)]).scenario
+        assert s is not None and s.layers[0].delay == expected
+
+
+@pytest.mark.parametrize(
+    ("value", "code", "says", "hint"),
+    [
+        (
+            "fast",
+            "E114",
+            "'delay' in layer L is 'off', 'measured' or a time, found 'fast'",
+            "write delay off, delay measured, or a time: delay 2 s",
+        ),
+        ("mesured", "E114", "found 'mesured'", "did you mean 'measured'?"),
+        (
+            "-1 s",
+            "E112",
+            "'delay' in layer L must be positive, found -1 s",
+            "use a time greater than zero, or write delay off",
+        ),
+        ("0 s", "E112", "'delay' in layer L must be positive, found 0 s", None),
+        ("1.5 ms", "E112", "must be a whole number of milliseconds", None),
+        ("2 km", "E103", "'delay' in layer L expects a time, found 'km' (a length)", None),
+        ("2", "E104", "expected a unit after 2", None),
+        ("1 .. 2 s", "E106", "'delay' in layer L expects 'off', 'measured' or a time", None),
+    ],
+)
+def test_a_bad_delay_is_an_error_at_its_value(
+    value: str, code: str, says: str, hint: str | None
+) -> None:
+    (d,) = compile_source(delay_layer(value), "t.atc").diagnostics
+    assert d.code == code and says in d.message
+    assert hint is None or d.hint == hint
+    assert d.span is not None and (d.span.path, d.span.line) == ("t.atc", 2)
+    column = 1 + len("layer L { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s delay ")
+    assert d.span.column == (column + value.index(" ") + 1 if code == "E103" else column)
