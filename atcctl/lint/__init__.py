@@ -3,14 +3,25 @@
 Each family of rules lives in its own module and exports ``RULES``; this package runs them all.
 Codes: E201–E203 structure and size limits, E204–W207 geometry, E210–E212 sampling of bi-level
 controllers, W220–W221 level of detail (eq. 28), W230–W231 separation sampling (eqs. 31–34),
-W240 feedback with wider local bounds, E250 an uninstalled QP backend (docs/language.md,
+W240 feedback with wider local bounds, E250 an uninstalled QP backend, W260–E261 problem size,
+W270–W271 a layer's compute delay (docs/language.md,
 "Diagnostics"; ``atcctl lint --explain CODE``).
 """
 
 from __future__ import annotations
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, sort_key
-from atcctl.lint import detail, feedback, geometry, sampling, separation, size, solver, structure
+from atcctl.lint import (
+    delay,
+    detail,
+    feedback,
+    geometry,
+    sampling,
+    separation,
+    size,
+    solver,
+    structure,
+)
 from atcctl.lint.rule import Rule
 from atcctl.model.scenario import Scenario
 
@@ -23,6 +34,7 @@ RULES: tuple[Rule, ...] = (
     *feedback.RULES,
     *solver.RULES,
     *size.RULES,
+    *delay.RULES,
 )
 
 RULE_INFOS: tuple[CodeInfo, ...] = tuple(rule.info for rule in RULES)
