@@ -2,9 +2,10 @@
 
 SimPy-sized: an event heap keyed ``(time, priority, sequence)``. Time is exact integer
 milliseconds; a periodic event's k-th firing is at ``start + k·period`` computed by
-multiplication, so nothing accumulates. Events at the same instant run in priority order (global
-solve, setpoint advance, local solve, plant step, log), and in the order they were scheduled
-within a priority: every run is repeatable.
+multiplication, so nothing accumulates; a one-shot event (:meth:`Scheduler.at`) fires once.
+Events at the same instant run in priority order (plans taking effect, global solve, setpoint
+advance, local solve, plant step, log), and in the order they were scheduled within a priority:
+every run is repeatable.
 """
 
 from __future__ import annotations
@@ -16,11 +17,12 @@ from enum import IntEnum
 
 
 class Priority(IntEnum):
-    GLOBAL = 0
-    SETPOINT = 1
-    LOCAL = 2
-    PLANT = 3
-    LOG = 4
+    DELIVERY = 0  # a delayed plan takes effect (atcctl/sim/delivery.py)
+    GLOBAL = 1
+    SETPOINT = 2
+    LOCAL = 3
+    PLANT = 4
+    LOG = 5
 
 
 @dataclass(order=True)
@@ -36,7 +38,7 @@ class _Entry:
 class _Periodic:
     name: str
     start_ms: int
-    period_ms: int
+    period_ms: int  # 0: a one-shot event, at start_ms only
     action: Callable[[int], None]
     active: bool = True
 
@@ -64,6 +66,18 @@ class Scheduler:
         self._push(event, 0, priority)
         return event
 
+    def at(
+        self, time_ms: int, priority: Priority, action: Callable[[int], None], *, name: str = ""
+    ) -> _Periodic:
+        """Run ``action(time_ms)`` once, at ``time_ms`` (now or later)."""
+        if time_ms < self.now_ms:
+            raise ValueError(
+                f"cannot schedule an event at {time_ms} ms, before now ({self.now_ms} ms)"
+            )
+        event = _Periodic(name or getattr(action, "__name__", "event"), time_ms, 0, action)
+        self._push(event, 0, priority)
+        return event
+
     def _push(self, event: _Periodic, firing: int, priority: int) -> None:
         time_ms = event.start_ms + firing * event.period_ms
         heapq.heappush(self._heap, _Entry(time_ms, priority, self._sequence, event, firing))
@@ -80,7 +94,8 @@ class Scheduler:
             self.now_ms = entry.time_ms
             entry.event.action(entry.time_ms)
             self.fired += 1
-            self._push(entry.event, entry.firing + 1, entry.priority)
+            if entry.event.period_ms:
+                self._push(entry.event, entry.firing + 1, entry.priority)
             instant_done = not self._next_active() or self._heap[0].time_ms > self.now_ms
             if stop is not None and instant_done and stop():
                 break

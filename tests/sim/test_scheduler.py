@@ -29,7 +29,7 @@ def test_equal_instants_run_in_priority_order_whatever_the_registration_order(
     scheduler.run(50)
     expected = [(p.name, t) for t in range(0, 51, 10) for p in Priority]
     assert trace == expected
-    assert [p.name for p in Priority] == ["GLOBAL", "SETPOINT", "LOCAL", "PLANT", "LOG"]
+    assert [p.name for p in Priority] == ["DELIVERY", "GLOBAL", "SETPOINT", "LOCAL", "PLANT", "LOG"]
 
 
 def test_multirate_instants_keep_the_priority_order() -> None:
@@ -46,7 +46,9 @@ def test_multirate_instants_keep_the_priority_order() -> None:
     for priority, period in periods.items():
         scheduler.every(period, priority, recorder(trace, priority.name))
     scheduler.run(600)
-    expected = [(p.name, t) for t in range(0, 601, 5) for p in Priority if t % periods[p] == 0]
+    expected = [
+        (p.name, t) for t in range(0, 601, 5) for p in sorted(periods) if t % periods[p] == 0
+    ]
     assert trace == expected
 
 
@@ -218,3 +220,38 @@ def test_events_are_named() -> None:
 
     assert scheduler.every(5, Priority.PLANT, plant_step).name == "plant_step"
     assert scheduler.every(5, Priority.PLANT, plant_step, name="p").name == "p"
+
+
+def test_a_one_shot_event_fires_once_in_priority_order_at_its_instant() -> None:
+    scheduler = Scheduler()
+    trace: Trace = []
+    scheduler.every(10, Priority.LOCAL, recorder(trace, "solve"))
+    scheduler.every(5, Priority.PLANT, recorder(trace, "plant"))
+
+    def deliver_later(t_ms: int) -> None:
+        trace.append(("solve", t_ms))
+        if t_ms == 10:  # scheduled from inside the run, as a delayed plan is
+            scheduler.at(20, Priority.DELIVERY, recorder(trace, "deliver"))
+            scheduler.at(17, Priority.DELIVERY, recorder(trace, "between"), name="between")
+
+    scheduler.every(10, Priority.GLOBAL, deliver_later, start_ms=10)
+    scheduler.run(30)
+    assert [x for x in trace if x[0] in ("deliver", "between")] == [
+        ("between", 17),
+        ("deliver", 20),
+    ]
+    at_20 = [name for name, t in trace if t == 20]
+    assert at_20 == ["deliver", "solve", "solve", "plant"]  # before the global solve at 20
+
+
+def test_a_one_shot_event_can_be_cancelled_and_not_set_in_the_past() -> None:
+    scheduler = Scheduler()
+    trace: Trace = []
+    event = scheduler.at(5, Priority.DELIVERY, recorder(trace, "gone"))
+    scheduler.cancel(event)
+    scheduler.at(0, Priority.PLANT, recorder(trace, "now"))
+    scheduler.every(4, Priority.LOCAL, recorder(trace, "tick"))
+    scheduler.run(8)
+    assert trace == [("tick", 0), ("now", 0), ("tick", 4), ("tick", 8)]
+    with pytest.raises(ValueError, match="before now"):
+        scheduler.at(7, Priority.DELIVERY, recorder(trace, "late"))
