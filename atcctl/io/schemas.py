@@ -124,7 +124,12 @@ def _plan_schema() -> dict[str, Any]:
         "atcctl.Plan",
         "One layer's plan: predicted states at t + k·period_ms, k = 0…N, and inputs k = 0…N-1.",
         {
-            "t_ms": _int("simulated time of the solve, ms"),
+            "t_ms": _int("simulated time of the solve, ms: the state the plan was computed from"),
+            "effective_ms": {
+                "type": ["integer", "null"],
+                "description": "when the plan took effect, ms (t_ms + the layer's delay); "
+                "null: never (it arrived after the layer's next solve had started)",
+            },
             "layer": _str("layer name"),
             "role": {"enum": ["global", "local", "single"]},
             "period_ms": _int("the layer's period, ms"),

@@ -240,14 +240,21 @@ class LogWriter:
         states: NDArray[Any],
         inputs: NDArray[Any],
         period_ms: int,
+        delay_ms: int | None = 0,
     ) -> None:
-        """One layer's plan: predicted states ``(n, N+1, 4)`` and inputs ``(n, N, 2)``."""
+        """One layer's plan, computed from the state at ``t_ms``: predicted states
+        ``(n, N+1, 4)`` and inputs ``(n, N, 2)``; it takes effect ``delay_ms`` later (None:
+        never, it is discarded)."""
         t_ms = _check_time(t_ms)
+        if delay_ms is not None:
+            _check_time(delay_ms)
         n = len(names)
         s = _check_shape("plan states", states, (n, None, 4))
         u = _check_shape("plan inputs", inputs, (n, s.shape[1] - 1, 2))
-        plan = Plan(t_ms, layer, str(role), int(period_ms), tuple(names), s, u)
+        plan = Plan(t_ms, layer, str(role), int(period_ms), tuple(names), s, u, delay_ms)
         self._write(TOPIC_PLAN, t_ms, plan.to_json())
+        if delay_ms is None:  # the picture shows the plans that are flown
+            return
         for i, name in enumerate(names):
             self._scene.plans[(layer, name)] = (str(role), s[i, :, :2].copy())
 

@@ -49,6 +49,10 @@ def integer(doc: Any, key: str, what: str) -> int:
     return value
 
 
+def optional_integer(doc: Any, key: str, what: str) -> int | None:
+    return None if field(doc, key, what) is None else integer(doc, key, what)
+
+
 def text(doc: Any, key: str, what: str) -> str:
     value = field(doc, key, what)
     if not isinstance(value, str):

@@ -46,6 +46,7 @@ class EventKind(StrEnum):
     INTRUSION = "intrusion"
     LOSS_OF_SEPARATION = "loss_of_separation"
     ELASTIC = "elastic"  # a solve needed elastic mode (some constraint could not be met)
+    LATE_PLAN = "late_plan"  # a delayed plan arrived after its layer's next solve: discarded
     LOG_WRITE_FAILED = "log_write_failed"  # never in a log: the run's own note of why it ended
 
 
@@ -334,9 +335,11 @@ class PlantSample:
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """One layer's plan for a group of aircraft (an ``/atcctl/plan`` message): the predicted
-    states (n, N+1, 4) at t + k·period_ms, k = 0…N, and inputs (n, N, 2); NaN where not finite.
-    Equal when their JSON is (NaN equal to NaN)."""
+    """One layer's plan for a group of aircraft (an ``/atcctl/plan`` message), computed from the
+    state at ``t_ms``: the predicted states (n, N+1, 4) at t + k·period_ms, k = 0…N, and inputs
+    (n, N, 2); NaN where not finite. It took effect ``delay_ms`` after t_ms (0: at once, the
+    layer's `delay off`; None: never, it was discarded). Equal when their JSON is (NaN equal to
+    NaN)."""
 
     t_ms: int
     layer: str
@@ -345,10 +348,17 @@ class Plan:
     names: tuple[str, ...]
     states: FloatArray
     inputs: FloatArray
+    delay_ms: int | None = 0
+
+    @property
+    def effective_ms(self) -> int | None:
+        """When the plan took effect; None: never."""
+        return None if self.delay_ms is None else self.t_ms + self.delay_ms
 
     def to_json(self) -> Json:
         return {
             "t_ms": self.t_ms,
+            "effective_ms": self.effective_ms,
             "layer": self.layer,
             "role": self.role,
             "period_ms": self.period_ms,
@@ -368,15 +378,28 @@ class Plan:
         names = F.names(doc, "names", what)
         states = F.array(doc, "states", what, (len(names), None, 4))
         steps = max(states.shape[1] - 1, 0)
+        t_ms = F.integer(doc, "t_ms", what)
         return cls(
-            F.integer(doc, "t_ms", what),
+            t_ms,
             F.text(doc, "layer", what),
             F.text(doc, "role", what),
             F.integer(doc, "period_ms", what),
             names,
             states,
             F.array(doc, "inputs", what, (len(names), steps, 2)),
+            _delay(doc, t_ms, what),
         )
+
+
+def _delay(doc: Any, t_ms: int, what: str) -> int | None:
+    """A plan's delay from its ``effective_ms``: missing (a log from before delays) means it
+    took effect at once, null that it never did."""
+    if isinstance(doc, Mapping) and "effective_ms" not in doc:
+        return 0
+    effective = F.optional_integer(doc, "effective_ms", what)
+    if effective is not None and effective < t_ms:
+        raise RecordError(f"{what}: field 'effective_ms' ({effective}) is before 't_ms' ({t_ms})")
+    return None if effective is None else effective - t_ms
 
 
 @dataclass(frozen=True, eq=False)

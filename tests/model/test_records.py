@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -65,6 +66,34 @@ def test_each_record_reads_back_what_it_wrote(record: Any) -> None:
             r"field 'states' should be numbers of shape \(1, \*, 4\)",
         ),
         (
+            Plan,
+            {
+                "t_ms": 5000,
+                "effective_ms": 4000,
+                "layer": "r",
+                "role": "local",
+                "period_ms": 1,
+                "names": ["A"],
+                "states": [[[0, 0, 0, 0]]],
+                "inputs": [[]],
+            },
+            r"field 'effective_ms' \(4000\) is before 't_ms' \(5000\)",
+        ),
+        (
+            Plan,
+            {
+                "t_ms": 5000,
+                "effective_ms": "soon",
+                "layer": "r",
+                "role": "local",
+                "period_ms": 1,
+                "names": ["A"],
+                "states": [[[0, 0, 0, 0]]],
+                "inputs": [[]],
+            },
+            "field 'effective_ms' should be an integer, found 'soon'",
+        ),
+        (
             SeparationLoss,
             {"pair": ["A"], "start_s": 0, "end_s": 1, "min_m": 2},
             "field 'pair' should hold two names",
@@ -95,3 +124,16 @@ def test_a_solve_message_reads_as_the_format_allows() -> None:
         SolveStats.from_json({**identity, "elastic": "yes"})
     with pytest.raises(RecordError, match="no field 'aircraft'"):
         SolveStats.from_json({k: v for k, v in identity.items() if k != "aircraft"})
+
+
+def test_a_plan_of_a_log_without_effective_ms_took_effect_at_once() -> None:
+    plan = Plan(5000, "L", "single", 10_000, ("AC1",), np.zeros((1, 3, 4)), np.zeros((1, 2, 2)))
+    old = plan.to_json()
+    del old["effective_ms"]
+    assert Plan.from_json(old) == plan and Plan.from_json(old).effective_ms == 5000
+    late = replace(plan, delay_ms=None)
+    assert late.to_json()["effective_ms"] is None and Plan.from_json(late.to_json()) == late
+    delayed = replace(plan, delay_ms=250)
+    assert (
+        delayed.to_json()["effective_ms"] == 5250 and Plan.from_json(delayed.to_json()) == delayed
+    )
