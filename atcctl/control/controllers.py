@@ -1,9 +1,11 @@
 """The controllers: single-level (one layer) and bi-level (thesis Algorithm 1).
 
-A controller turns plant observations into held inputs. It knows nothing of the scheduler or the
-log: it offers its events (period, priority, callback) and each callback returns what it did
-(solve records, plans, setpoints) for the runner to log. docs/control.md ("Controllers") says
-what each does.
+A controller turns plant observations into plans. It knows nothing of the scheduler or the log:
+it offers its events (period, priority, callback) and each callback returns what it did (solve
+records, plans, setpoints) for the runner to log. The runner also decides when each plan takes
+effect (at once, or after its layer's delay: atcctl/sim/delivery.py): the plant then flies a
+single-level or local plan, and a bi-level controller adopts a global one
+(:meth:`BiLevelController.adopt`). docs/control.md ("Controllers") says what each does.
 """
 
 from __future__ import annotations
@@ -34,15 +36,14 @@ Array = NDArray[np.float64]
 
 
 class PlantView(Protocol):
-    """What a controller may see of the plant: the measured states, who is still flying, and
-    where to hold inputs."""
+    """What a controller may see of the plant: the measured states, the inputs held now, and
+    who is still flying. It holds no inputs itself: its plans reach the plant through the
+    runner, when they take effect."""
 
     states: Array
     inputs: Array
 
     def active_indices(self) -> NDArray[np.int64]: ...
-
-    def hold(self, index: int, inputs: Array) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -187,13 +188,9 @@ class LayerSolver:
         return result, result.inputs, False
 
 
-def _solve_and_hold(
-    solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp, plant: PlantView
-) -> list[Record]:
-    """Solve, hold each aircraft's first input on the plant, and say what was done."""
+def _solve_group(solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp) -> list[Record]:
+    """Solve, and say what was done: the solve and the plan to fly."""
     result, plan, failed = solver.solve(t_ms, group, ocp)
-    for row, i in enumerate(group):
-        plant.hold(i, plan[row, 0])
     layer = solver.layer
     states = ocp.rollout(plan) if failed else result.states
     return [
@@ -227,7 +224,7 @@ class SingleLevelController:
                 continue
             x0 = plant.states[group].copy()
             ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-            records += _solve_and_hold(self.solver, t_ms, group, ocp, plant)
+            records += _solve_group(self.solver, t_ms, group, ocp)
         return records
 
 
@@ -277,15 +274,19 @@ class BiLevelController:
         x0 = np.stack([self._global_start(t_ms, i, plant) for i in group])
         ocp = self.global_solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
         result, plan, failed = self.global_solver.solve(t_ms, group, ocp)
-        times, positions = self._rollout_setpoints(t_ms, x0, plan)
         states = ocp.rollout(plan)
-        for row, i in enumerate(group):
-            self.setpoints[i] = _Setpoints(times, positions[row])
-            self.predicted[i] = (t_ms + layer.period_ms, states[row, 1])
         return [
             SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed),
             PlanRecord(t_ms, layer.name, layer.role, tuple(group), states, plan, layer.period_ms),
         ]
+
+    def adopt(self, plan: PlanRecord) -> None:
+        """A global plan takes effect: its setpoints, rolled out from the state it was computed
+        from, and its prediction for the next global solve are the ones in force."""
+        times, positions = self._rollout_setpoints(plan.t_ms, plan.states[:, 0], plan.inputs)
+        for row, i in enumerate(plan.aircraft):
+            self.setpoints[i] = _Setpoints(times, positions[row])
+            self.predicted[i] = (plan.t_ms + plan.period_ms, plan.states[row, 1])
 
     def _rollout_setpoints(
         self, t_ms: int, x0: Array, plan: Array
@@ -340,7 +341,7 @@ class BiLevelController:
                 self._targets(t_ms, group, x0),
                 self._constraints(t_ms, group),
             )
-            records += _solve_and_hold(self.local_solver, t_ms, group, ocp, plant)
+            records += _solve_group(self.local_solver, t_ms, group, ocp)
         return records
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:

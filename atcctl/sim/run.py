@@ -37,6 +37,7 @@ from atcctl.model.records import EventKind, LayerInfo, SolveStats
 from atcctl.model.results import RunMetrics
 from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
 from atcctl.model.size import layer_size
+from atcctl.sim.delivery import Delivery, LatePlan, Splits
 from atcctl.sim.metrics import PlantPath, run_metrics
 from atcctl.sim.plant import Plant
 from atcctl.sim.scheduler import Priority, Scheduler
@@ -177,7 +178,9 @@ class _Recorder:
         if self.log is not None:
             self.log.plant(t_ms, [self.names[i] for i in idx.tolist()], states, inputs)
 
-    def record(self, rec: Record) -> None:
+    def record(self, rec: Record, delay_ms: int | None = 0) -> None:
+        """Keep and log ``rec``; a plan takes effect ``delay_ms`` after it was computed (None:
+        never)."""
         names = [self.names[i] for i in rec.aircraft]
         if isinstance(rec, SolveRecord):
             r = rec.result
@@ -212,7 +215,14 @@ class _Recorder:
         elif isinstance(rec, PlanRecord):
             if self.log is not None:
                 self.log.plan(
-                    rec.t_ms, rec.layer, str(rec.role), names, rec.states, rec.inputs, rec.period_ms
+                    rec.t_ms,
+                    rec.layer,
+                    str(rec.role),
+                    names,
+                    rec.states,
+                    rec.inputs,
+                    rec.period_ms,
+                    delay_ms,
                 )
         elif isinstance(rec, SetpointRecord) and self.log is not None:
             self.log.setpoints(rec.t_ms, names, rec.times_ms, rec.positions, rec.radius_m)
@@ -252,6 +262,30 @@ def run(
     periods = {layer.key: layer.period_s for layer in layers}
     oom = _OutOfMemory()
 
+    splits = Splits(step_ms)
+
+    def plant_step(t_ms: int) -> None:
+        rec.sample(t_ms, plant)
+        for i in plant.check_arrivals(t_ms):
+            if log is not None:
+                log.event(t_ms, EventKind.ARRIVAL, {"aircraft": plant.names[i]})
+        if t_ms < end_ms:
+            plant.step((splits.next_sample(t_ms) - t_ms) / 1000.0)
+        if progress is not None:
+            progress(
+                Progress(t_ms, end_ms, len(rec.solves), rec.worst_margin, int(plant.active.sum()))
+            )
+
+    def split(t_ms: int) -> None:
+        if splits.add(t_ms):
+            scheduler.at(t_ms, Priority.PLANT, plant_step, name="plant (a plan takes effect)")
+
+    def late(plan: LatePlan) -> None:
+        if log is not None:
+            log.event(plan.t_ms, EventKind.LATE_PLAN, plan.data(plant.names))
+
+    delivery = Delivery(scheduler, plant, controller, spec, end_ms, split, late)
+
     def controller_event(
         callback: Callable[[int, Plant], list[Record]], kind: str
     ) -> Callable[[int], None]:
@@ -267,7 +301,13 @@ def run(
                 records = []
             if oom.layer is not None:
                 return
+            solves = {
+                (r.layer, r.role, r.aircraft): r for r in records if isinstance(r, SolveRecord)
+            }
             for r in records:
+                if isinstance(r, PlanRecord):
+                    rec.record(r, delivery.submit(r, solves.get((r.layer, r.role, r.aircraft))))
+                    continue
                 rec.record(r)
                 if isinstance(r, SolveRecord):
                     period = periods[(r.layer, str(r.role))]
@@ -282,18 +322,6 @@ def run(
             controller_event(event.callback, event.kind),
             name=event.kind,
         )
-
-    def plant_step(t_ms: int) -> None:
-        rec.sample(t_ms, plant)
-        for i in plant.check_arrivals(t_ms):
-            if log is not None:
-                log.event(t_ms, EventKind.ARRIVAL, {"aircraft": plant.names[i]})
-        if t_ms < end_ms:
-            plant.step(step_ms / 1000.0)
-        if progress is not None:
-            progress(
-                Progress(t_ms, end_ms, len(rec.solves), rec.worst_margin, int(plant.active.sum()))
-            )
 
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")
     interrupted = False

@@ -34,8 +34,13 @@ def first_solves(
     with monkeypatch.context() as m:
         m.setattr(ctl.LayerSolver, "solve", spy)
         plant = Plant(scenario)
-        for event in ctl.build_controller(spec, scenario).events():
-            event.callback(0, plant)
+        controller = ctl.build_controller(spec, scenario)
+        for event in controller.events():
+            for record in event.callback(0, plant):
+                # the global plan's setpoints constrain the local solves that follow it
+                if isinstance(record, ctl.PlanRecord) and record.role is Role.GLOBAL:
+                    assert isinstance(controller, ctl.BiLevelController)
+                    controller.adopt(record)
     return seen
 
 
