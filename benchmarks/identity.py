@@ -15,8 +15,8 @@ temporary ``git worktree``), and compared:
 - the MCAP log, message by message on every topic: the same topics, times and JSON values.
 
 Wall-clock figures (solve, build and total times; compute totals, means, maxima, real-time
-margins and eq. 29 reductions) are not behaviour and are left out of both. Exit status 0 when
-every run agrees, 1 otherwise, with each difference printed.
+margins and ratios, and eq. 29 reductions) are not behaviour and are left out of both. Exit
+status 0 when every run agrees, 1 otherwise, with each difference printed.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ TIMING_KEYS = frozenset(
         "cpu_mean_s",
         "cpu_max_s",
         "realtime_margin",
+        "cpu_realtime_margin",
         "reduction_vs_sl_ac",
         "reduction_vs_sl_ac_wall",
         "compute_runs",

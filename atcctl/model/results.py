@@ -6,6 +6,7 @@ is in docs/control.md ("Metrics"). Eq. 29 and repeats: atcctl/model/comparison.p
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
@@ -131,7 +132,10 @@ class AircraftMetrics:
 class LayerCompute:
     """One layer's compute over a run: wall-clock seconds of its solves (``total_s``, ``mean_s``,
     ``max_s``, ``realtime_margin``: real time is wall time) and the same as CPU seconds of the
-    solving thread (``cpu_*``: steady on a loaded machine; NaN when not measured)."""
+    solving thread (``cpu_*``: steady on a loaded machine; NaN when not measured).
+    ``cpu_realtime_margin``, the longest solve's CPU time over the period, is the real-time
+    ratio: below 1, the layer keeps up in real time (and a `delay measured` plan is never
+    late)."""
 
     layer: str
     role: str
@@ -149,6 +153,13 @@ class LayerCompute:
     cpu_total_s: float = NAN
     cpu_mean_s: float = NAN
     cpu_max_s: float = NAN
+    cpu_realtime_margin: float = NAN  # the longest solve's CPU time over the period
+
+    @property
+    def keeps_up(self) -> bool | None:
+        """Every solve's CPU time shorter than the period; None when not measured."""
+        ratio = self.cpu_realtime_margin
+        return None if math.isnan(ratio) else ratio < 1.0
 
     def to_json(self) -> Json:
         return {
@@ -167,15 +178,21 @@ class LayerCompute:
             "elastic": self.elastic,
             "failures": self.failures,
             "realtime_margin": self.realtime_margin,
+            "cpu_realtime_margin": self.cpu_realtime_margin,
         }
 
     @classmethod
     def from_json(cls, doc: Any) -> LayerCompute:
         what = "a layer's compute"
+        period_s = F.number(doc, "period_s", what)
+        cpu_max_s = _measured(doc, "cpu_max_s", what)
+        ratio = _measured(doc, "cpu_realtime_margin", what)
+        if isinstance(doc, dict) and "cpu_realtime_margin" not in doc:  # older: from its max
+            ratio = cpu_max_s / period_s if period_s > 0 else NAN
         return cls(
             F.text(doc, "layer", what),
             F.text(doc, "role", what),
-            F.number(doc, "period_s", what),
+            period_s,
             F.integer(doc, "horizon", what),
             F.integer(doc, "solves", what),
             F.integer(doc, "sqp_iterations", what),
@@ -187,7 +204,8 @@ class LayerCompute:
             F.number(doc, "realtime_margin", what, nullable=True),
             _measured(doc, "cpu_total_s", what),
             _measured(doc, "cpu_mean_s", what),
-            _measured(doc, "cpu_max_s", what),
+            cpu_max_s,
+            ratio,
         )
 
     @classmethod
@@ -199,6 +217,7 @@ class LayerCompute:
         longest = float(times.max()) if times.size else 0.0
         cpu = np.array([s.total_cpu_s for s in solves])
         cpu_total = float(cpu.sum()) if cpu.size else 0.0
+        cpu_longest = float(cpu.max()) if cpu.size else 0.0
         return cls(
             layer=layer.layer,
             role=layer.role,
@@ -214,7 +233,8 @@ class LayerCompute:
             realtime_margin=longest / layer.period_s,
             cpu_total_s=cpu_total,
             cpu_mean_s=cpu_total / len(solves) if solves else 0.0,
-            cpu_max_s=float(cpu.max()) if cpu.size else 0.0,
+            cpu_max_s=cpu_longest,
+            cpu_realtime_margin=cpu_longest / layer.period_s,
         )
 
     # The figures that are measurements (the rest are counts, the same in every repeat of a run).
@@ -226,6 +246,7 @@ class LayerCompute:
         "cpu_total_s",
         "cpu_mean_s",
         "cpu_max_s",
+        "cpu_realtime_margin",
     )
 
 
@@ -246,6 +267,13 @@ class Compute:
     @property
     def solves(self) -> int:
         return sum(x.solves for x in self.layers)
+
+    @property
+    def keeps_up(self) -> bool | None:
+        """Every layer's longest solve (CPU) shorter than its period; None when a layer's was
+        not measured."""
+        each = [x.keeps_up for x in self.layers]
+        return None if None in each else all(each)
 
     def to_json(self) -> Json:
         return {

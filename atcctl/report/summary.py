@@ -48,6 +48,26 @@ def _reduction(doc: ResultDocument) -> str:
     return f"{text} ({_percent(min(known))}–{_percent(max(known))})"
 
 
+def _real_time(compute: Compute) -> str:
+    """Each layer's real-time ratio, its longest solve's CPU time over its period (a line of
+    its own: the compute table is as wide as a piped summary may be)."""
+    ratios = ", ".join(
+        f"{x.layer} {'—' if math.isnan(x.cpu_realtime_margin) else f'{x.cpu_realtime_margin:.2%}'}"
+        for x in compute.layers
+    )
+    verdict = {
+        True: "keeps up in real time",
+        False: "does not keep up in real time",
+        None: "not measured",
+    }[compute.keeps_up]
+    return f"real-time ratio (longest CPU solve / period): {ratios}; {verdict}"
+
+
+def _yes_no(value: bool | None) -> str:
+    """Whether every layer's longest solve took less CPU time than its period."""
+    return "—" if value is None else ("yes" if value else "no")
+
+
 def _time(s: float | None) -> str:
     if s is None:
         return "not arrived"
@@ -124,6 +144,7 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
         safety,
         compute,
         Text(f"total compute {_s(m.compute.total_s)} wall, {_s(m.compute.cpu_total_s)} CPU"),
+        Text(_real_time(m.compute)),
     ]
     if doc.log:
         parts.append(Text(f"log: {doc.log}", style="dim"))
@@ -170,6 +191,7 @@ def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
     row("total compute (CPU)", [_s_spread(r, lambda c: c.cpu_total_s) for r in results])
     row("max solve", [_s_spread(r, lambda c: c.max_s) for r in results])
     row("max solve (CPU)", [_s_spread(r, lambda c: c.cpu_max_s) for r in results])
+    row("keeps up in real time", [_yes_no(r.compute.keeps_up) for r in results])
     row(
         "elastic / failed",
         [

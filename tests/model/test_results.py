@@ -65,7 +65,7 @@ def test_compute_per_layer_from_solve_statistics() -> None:
     compute = Compute.of(LAYERS, solves)
     rough, fine, idle = compute.layers
     assert rough == LayerCompute(
-        "rough", "global", 60.0, 4, 2, 8, 2.0, 1.0, 1.5, 1, 0, 1.5 / 60, 1.0, 0.5, 0.75
+        "rough", "global", 60.0, 4, 2, 8, 2.0, 1.0, 1.5, 1, 0, 1.5 / 60, 1.0, 0.5, 0.75, 0.75 / 60
     )
     assert (fine.solves, fine.sqp_iterations) == (3, 7)
     assert fine.total_s == pytest.approx(0.6) and fine.mean_s == pytest.approx(0.2)
@@ -73,12 +73,39 @@ def test_compute_per_layer_from_solve_statistics() -> None:
     assert fine.realtime_margin == pytest.approx(0.03)
     assert fine.cpu_total_s == pytest.approx(0.3) and fine.cpu_max_s == 0.15
     assert idle == LayerCompute(
-        "idle", "local", 5.0, 2, 0, 0, 0.0, 0.0, 0.0, 0, 0, 0.0, 0.0, 0.0, 0.0
+        "idle", "local", 5.0, 2, 0, 0, 0.0, 0.0, 0.0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
     )
     assert compute.total_s == pytest.approx(2.6)  # the layers' totals; the stray row is not one
     assert compute.cpu_total_s == pytest.approx(1.3)
     assert (compute.solves, compute.max_s, compute.cpu_max_s) == (5, 1.5, 0.75)
     assert Compute.of([], []) == Compute(0.0, (), 0.0)
+
+
+def test_the_real_time_ratio_is_the_longest_cpu_solve_over_the_period() -> None:
+    solves = [
+        solve("rough", "global", 9.0, 1, cpu=30.0),  # wall time plays no part
+        solve("rough", "global", 1.0, 1, cpu=45.0),
+        solve("fine", "local", 1.0, 1, cpu=2.5),
+        solve("fine", "local", 1.0, 1, cpu=10.0),  # as long as the period: not in time
+    ]
+    compute = Compute.of(LAYERS[:2], solves)
+    rough, fine = compute.layers
+    assert rough.cpu_realtime_margin == 45.0 / 60.0 and rough.keeps_up is True
+    assert fine.cpu_realtime_margin == 1.0 and fine.keeps_up is False
+    assert compute.keeps_up is False
+    assert Compute.of(LAYERS[:2], solves[:3]).keeps_up is True
+    back = LayerCompute.from_json(json.loads(json.dumps(rough.to_json())))
+    assert back == rough and rough.to_json()["cpu_realtime_margin"] == 0.75
+    # medians over repeats, as each measured figure
+    assert "cpu_realtime_margin" in LayerCompute.MEASURED
+    # a document from before the ratio: taken from its longest CPU solve; unknown without one
+    old = rough.to_json()
+    del old["cpu_realtime_margin"]
+    assert LayerCompute.from_json(old).cpu_realtime_margin == 0.75
+    del old["cpu_max_s"]
+    unknown = LayerCompute.from_json(old)
+    assert math.isnan(unknown.cpu_realtime_margin) and unknown.keeps_up is None
+    assert Compute(1.0, (unknown, fine), 1.0).keeps_up is None
 
 
 def test_compute_without_cpu_times_reads_as_unknown() -> None:
