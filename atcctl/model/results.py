@@ -155,6 +155,11 @@ class LayerCompute:
     cpu_max_s: float = NAN
     cpu_realtime_margin: float = NAN  # the longest solve's CPU time over the period
 
+    def __post_init__(self) -> None:
+        # Built or read without it (older code and documents): from the longest CPU solve.
+        if math.isnan(self.cpu_realtime_margin) and self.period_s > 0:
+            object.__setattr__(self, "cpu_realtime_margin", self.cpu_max_s / self.period_s)
+
     @property
     def keeps_up(self) -> bool | None:
         """Every solve's CPU time shorter than the period; None when not measured."""
@@ -184,15 +189,10 @@ class LayerCompute:
     @classmethod
     def from_json(cls, doc: Any) -> LayerCompute:
         what = "a layer's compute"
-        period_s = F.number(doc, "period_s", what)
-        cpu_max_s = _measured(doc, "cpu_max_s", what)
-        ratio = _measured(doc, "cpu_realtime_margin", what)
-        if isinstance(doc, dict) and "cpu_realtime_margin" not in doc:  # older: from its max
-            ratio = cpu_max_s / period_s if period_s > 0 else NAN
         return cls(
             F.text(doc, "layer", what),
             F.text(doc, "role", what),
-            period_s,
+            F.number(doc, "period_s", what),
             F.integer(doc, "horizon", what),
             F.integer(doc, "solves", what),
             F.integer(doc, "sqp_iterations", what),
@@ -204,8 +204,8 @@ class LayerCompute:
             F.number(doc, "realtime_margin", what, nullable=True),
             _measured(doc, "cpu_total_s", what),
             _measured(doc, "cpu_mean_s", what),
-            cpu_max_s,
-            ratio,
+            _measured(doc, "cpu_max_s", what),
+            _measured(doc, "cpu_realtime_margin", what),
         )
 
     @classmethod

@@ -102,6 +102,8 @@ def test_the_real_time_ratio_is_the_longest_cpu_solve_over_the_period() -> None:
     old = rough.to_json()
     del old["cpu_realtime_margin"]
     assert LayerCompute.from_json(old).cpu_realtime_margin == 0.75
+    built = LayerCompute("fine", "local", 10.0, 6, 1, 1, 0.1, 0.1, 0.1, 0, 0, 0.01, 2.5, 2.5, 2.5)
+    assert built.cpu_realtime_margin == 0.25  # built without it, as older code does
     del old["cpu_max_s"]
     unknown = LayerCompute.from_json(old)
     assert math.isnan(unknown.cpu_realtime_margin) and unknown.keeps_up is None
