@@ -4,7 +4,9 @@ the plots, and per scenario whether the thesis's finding holds here, computed fr
     python benchmarks/results.py            # everything (about two minutes on 2 cores)
     python benchmarks/results.py --only head_on scenario1_static
 
-The page says how long the whole run took, on which machine, and from which commit.
+The page says how long the whole run took, on which machine, and from which commit. The saving
+curve's section is benchmarks/saving.py's (examples/results/saving.md), included as it was last
+written: that benchmark runs far longer than this page, and says its own commit.
 """
 
 from __future__ import annotations
@@ -648,7 +650,16 @@ def where_saving() -> Section:
     )
 
 
-SECTIONS: dict[str, Callable[[], Section]] = {
+def saving_curve() -> Section | None:
+    """benchmarks/saving.py's section, as that wrote it (it runs for an hour or more: it is not
+    re-run here); None when it has not been run."""
+    fragment = OUT / "saving.md"
+    if not fragment.is_file():
+        return None
+    return Section("The saving curve", fragment.read_text(encoding="utf-8").splitlines())
+
+
+SECTIONS: dict[str, Callable[[], Section | None]] = {
     "scenario1_static": scenario1,
     "scenario2_weights": scenario2,
     "scenario3_feedback": scenario3,
@@ -657,6 +668,7 @@ SECTIONS: dict[str, Callable[[], Section]] = {
     "scenario6_four_aircraft": scenario6,
     "head_on": head_on,
     "saving": where_saving,
+    "saving_curve": saving_curve,
 }
 
 
@@ -689,7 +701,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         if args.only and key not in args.only:
             continue
         print(f"{key} …", flush=True)
-        sections.append(make())
+        made = make()
+        if made is not None:
+            sections.append(made)
     total = time.perf_counter() - start
     head = [
         "# Results: the thesis's case studies, re-run",
