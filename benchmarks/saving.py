@@ -614,7 +614,11 @@ def section(
         "local layers are decentralised (scenario 7), blc-sep's keep separation and so plan "
         "all aircraft together (scenario 8), SL-AC is N = 24 at 10 s. Each point is one "
         f"`atcctl run` (the traffic files are in `{about['files']}`), stopped when over "
-        f"{about['budget_s']:.0f} s; compute is CPU time of the solving thread, eq. 29 on it. "
+        f"{about['budget_s']:.0f} s; compute is CPU time of the solving thread, eq. 29 on it; "
+        "max solve / period is each layer's longest solve (wall time) over its period, the "
+        "real-time margin; LoS counts every interval below 5 nm on the continuous path, however "
+        "shallow (closest says how deep); a point's wall time includes about a second of the "
+        "process's start. "
         f"Measured at commit {about['commit']}, {about['date']}, {about['machine']}; the "
         f"points took {about['seconds']:.0f} s in all.",
         "",
