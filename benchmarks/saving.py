@@ -31,8 +31,10 @@ the points finish; ``--out DIR`` gets the traffic files, the logs, ``saving.json
 point), ``saving.png`` (the curve) and ``saving.md`` (the section that benchmarks/results.py
 puts into examples/RESULTS.md when it is in examples/results/, the default).
 
-Compute is CPU time of the solving thread (as ``compare``'s eq. 29): steady on this shared
-machine where wall time is not. The points run one after the other.
+Compute is CPU time of the solving thread (as ``compare``'s eq. 29): steadier on this shared
+machine than wall time, but a run of a second still moves by tens of percent, so a point that
+ran in under a minute is run ``--repeat`` times (3) and its compute is the median, as ``compare
+--repeat`` takes it. The points run one after the other.
 """
 
 from __future__ import annotations
@@ -54,8 +56,8 @@ from typing import Any
 import numpy as np
 
 from atcctl.io.jsonenc import jsonable
-from atcctl.model.comparison import add_reductions, reduction
-from atcctl.model.results import ResultDocument
+from atcctl.model.comparison import add_reductions, merge_repeats, reduction
+from atcctl.model.results import ResultDocument, RunMetrics
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -67,6 +69,9 @@ REFERENCE = "sl-ac"
 THESIS_BAND = (0.85, 0.98)  # eq. 29 in the thesis's scenarios 1-6 (85 % to 98 %)
 SEED = 12
 BUDGET_S = 900.0
+REPEATS = 3  # a point that ran to the end in less than REPEAT_BELOW_S runs this often: medians
+REPEAT_BELOW_S = 60.0
+NOISE = 0.2  # run-to-run spread of eq. 29 on this machine (benchmarks/results.py's, measured)
 GRACE_S = 60.0  # after the budget, how long a point may take to stop and print what ran
 
 KM = 1000.0
@@ -227,10 +232,11 @@ class Point:
     file: Path
     log: Path
     status: str = "not run"  # ok, over budget, failed, interrupted
-    wall_s: float = math.nan  # the process's, start to end
+    wall_s: float = math.nan  # the process's, start to end (the repeats' sum)
     budget_s: float = math.inf
     result: ResultDocument | None = None  # None when the run printed nothing
     message: str = ""
+    repeats: int = 1  # runs whose median ``result.compute`` is (ResultDocument.compute_runs)
     reduction: float | None = None  # eq. 29 on CPU time, against SL-AC at the same n
     bound: str | None = None  # ">" or "<" when ``reduction`` is only a bound (a run stopped)
 
@@ -255,6 +261,7 @@ class Point:
             "file": str(self.file),
             "command": self.command(),
             "wall_s": self.wall_s,
+            "repeats": self.repeats,
             "budget_s": self.budget_s,
             "reduction_vs_sl_ac": self.reduction,
             "reduction_bound": self.bound,
@@ -357,6 +364,29 @@ def _document(out: str) -> ResultDocument | None:
         return None
 
 
+def run_repeats(point: Point, budget_s: float, repeats: int) -> Point:
+    """``point``, and when it ran to the end in less than :data:`REPEAT_BELOW_S`, again up to
+    ``repeats`` runs in all (logs ``.rK``): its compute is then the runs' median, as ``compare
+    --repeat`` takes it. The runs are deterministic; that they flew alike is checked."""
+    run_point(point, budget_s)
+    if repeats < 2 or not point.complete or point.wall_s >= REPEAT_BELOW_S:
+        return point
+    assert point.result is not None
+    docs = [point.result]
+    for k in range(2, repeats + 1):
+        again = Point(point.n, point.controller, point.file, point.log.with_suffix(f".r{k}.mcap"))
+        run_point(again, budget_s)
+        point.wall_s += again.wall_s
+        if not again.complete or again.result is None:
+            point.message = f"repeat {k}: {again.status} {again.message}".strip()
+            break
+        docs.append(again.result)
+    point.result, point.repeats = merge_repeats(docs), len(docs)
+    if not point.result.repeats_identical:
+        point.message = "the repeats did not fly alike (they should: please report it)"
+    return point
+
+
 def add_point_reductions(points: Sequence[Point]) -> None:
     """Eq. 29 on CPU time for the points of one ``n``, against its SL-AC point: exact when both
     ran to the end; a bound when one was stopped (its compute so far is less than a whole
@@ -413,6 +443,12 @@ def ratio(value: float) -> str:
     return f"{100 * value:.2g} %" if value < 0.1 else f"{100 * value:.0f} %"
 
 
+def _range(doc: ResultDocument) -> str:
+    """The repeats' range of CPU total, when repeated."""
+    spread = doc.spread(lambda c: c.cpu_total_s)
+    return "" if spread is None else f" ({spread[0]:.2f}–{spread[1]:.2f})"
+
+
 def row(p: Point) -> list[str]:
     side = f"{sector_side_m(p.n) / KM:.0f} km"
     status = p.status
@@ -423,6 +459,8 @@ def row(p: Point) -> list[str]:
         return [str(p.n), side, p.controller, status, *["—"] * 7, seconds(p.wall_s)]
     if r.interrupted:
         status += f", stopped at {r.metrics.simulated_s:.0f} s"
+    if p.repeats > 1:
+        status += f", median of {p.repeats}"
     ratios = " · ".join(f"{x.layer} {ratio(x.realtime_margin)}" for x in r.compute.layers)
     closest = r.metrics.min_separation_m
     more = "≥ " if not p.complete else ""  # compute so far: less than a whole run's
@@ -431,7 +469,7 @@ def row(p: Point) -> list[str]:
         side,
         p.controller,
         status,
-        f"{more}{r.compute.cpu_total_s:.2f} s",
+        f"{more}{r.compute.cpu_total_s:.2f} s{_range(r)}",
         f"{more}{r.compute.total_s:.2f} s",
         ratios,
         str(len(r.metrics.los_events)),
@@ -542,29 +580,29 @@ def _aircraft(ns: Sequence[int]) -> str:
 
 
 def verdict(points: Sequence[Point], controller: str) -> str:
-    """Where ``controller`` is and is not cheaper than SL-AC, and how its losses of separation
+    """Where ``controller`` is and is not cheaper than SL-AC, how its separation and arrivals
     compare with SL-AC's, from the figures."""
     mine = sorted((p for p in points if p.controller == controller), key=lambda p: p.n)
     if not mine:
         return f"**{controller}**: not run."
     groups: list[tuple[str, list[Point]]] = [
-        ("not cheaper than SL-AC with", []),
-        ("cheaper, but below the thesis's band, with", []),
+        ("more costly than SL-AC with", []),
+        (f"about as costly (within ±{100 * NOISE:.0f} %, the run-to-run noise) with", []),
+        ("cheaper, but short of the thesis's band, with", []),
         ("within the thesis's band or above it with", []),
         ("cheaper than SL-AC, which was stopped at the budget (a lower bound), with", []),
-        ("stopped at the budget where SL-AC was not (an upper bound) with", []),
+        ("stopped at the budget where SL-AC was not (an upper bound), with", []),
     ]
     unknown: list[Point] = []
     for p in mine:
         r = p.reduction
         if r is None:
             unknown.append(p)
-        elif p.bound == ">":
-            groups[3][1].append(p)
-        elif p.bound == "<":
-            groups[4][1].append(p)
+        elif p.bound is not None:
+            groups[4 if p.bound == ">" else 5][1].append(p)
         else:
-            groups[0 if r <= 0 else 1 if r < THESIS_BAND[0] else 2][1].append(p)
+            k = 0 if r <= -NOISE else 1 if r < NOISE else 2 if r < THESIS_BAND[0] else 3
+            groups[k][1].append(p)
     parts = [
         f"{what} {_aircraft([p.n for p in ps])} "
         f"({', '.join(percent(p.reduction, p.bound) for p in ps)})"
@@ -573,30 +611,85 @@ def verdict(points: Sequence[Point], controller: str) -> str:
     ]
     if unknown:
         parts.append(
-            f"no eq. 29 with {_aircraft([p.n for p in unknown])} (a run that printed nothing, "
-            "or SL-AC did not run there)"
+            f"without eq. 29 with {_aircraft([p.n for p in unknown])} (a run that printed "
+            "nothing, or no SL-AC there)"
         )
     sentence = f"**{controller}** is " + "; ".join(parts) + "."
-    wins = [p.n for p in mine if p.reduction is not None and p.reduction > 0 and p.bound != "<"]
-    measured = [p.n for p in mine if p.reduction is not None]
-    if measured and wins and all(n in wins for n in measured if n >= wins[0]):
-        sentence += f" It wins from {wins[0]} aircraft on, of those measured."
+    # a win: cheaper beyond the noise (a lower bound counts, an upper bound does not)
+    measured = [p for p in mine if p.reduction is not None]
+    wins = [p.n for p in measured if (p.reduction or 0.0) >= NOISE and p.bound != "<"]
+    if wins and all(p.n in wins for p in measured if p.n >= wins[0]):
+        sentence += f" It wins from {wins[0]} aircraft on, of the sizes measured."
     elif measured and not wins:
-        sentence += " It does not win at any size measured."
-    ref = {
-        p.n: len(p.result.metrics.los_events)
-        for p in points
-        if p.controller == REFERENCE and p.complete and p.result
-    }
-    los = [(p.n, len(p.result.metrics.los_events)) for p in mine if p.complete and p.result]
-    both = [(n, k) for n, k in los if n in ref]
-    if both:
-        sentence += (
-            " Loss-of-separation intervals, against SL-AC's: "
-            + ", ".join(f"{k} / {ref[n]} with {n}" for n, k in both)
-            + "."
+        sentence += " It does not win beyond the noise at any size measured."
+    return sentence + _separation(points, mine)
+
+
+def _separation(points: Sequence[Point], mine: Sequence[Point]) -> str:
+    """Losses of separation and arrivals against SL-AC's at the same sizes (whole runs)."""
+    ref = {p.n: p.result for p in points if p.controller == REFERENCE and p.complete}
+    clean: list[int] = []
+    lost: list[str] = []
+    for p in mine:
+        base = ref.get(p.n)
+        if not p.complete or p.result is None or base is None:
+            continue
+        m, b = p.result.metrics, base.metrics
+        if not (m.los_events or b.los_events):
+            clean.append(p.n)
+            continue
+
+        def los(x: RunMetrics) -> str:
+            closest = "—" if x.min_separation_m is None else f"{x.min_separation_m / KM:.2f} km"
+            return f"{len(x.los_events)}, closest {closest}"
+
+        lost.append(f"{p.n} aircraft {los(m)} (SL-AC {los(b)})")
+    text = ""
+    if clean or lost:
+        text = " Loss-of-separation intervals:" + (
+            f" none with {_aircraft(clean)}, nor for SL-AC;" if clean else ""
         )
-    return sentence
+        text += " " + "; ".join(lost) if lost else ""
+        text = text.rstrip(";") + "."
+    short = [
+        f"{arrived(p.result)}/{p.n} with {p.n}"
+        for p in mine
+        if p.complete and p.result and arrived(p.result) < p.n
+    ]
+    if short:
+        text += " Not every aircraft arrived before the run's end: " + ", ".join(short) + "."
+    return text
+
+
+def realtime(points: Sequence[Point], controllers: Sequence[str]) -> str:
+    """Each controller's worst solve over its period (the worst layer) at the largest size it
+    ran to the end, and where a run's solve took longer than its period."""
+    parts = []
+    for c in controllers:
+        done = [p for p in points if p.controller == c and p.complete and p.result]
+        if not done:
+            continue
+        last = max(done, key=lambda p: p.n)
+        assert last.result is not None
+        worst = max((x.realtime_margin for x in last.result.compute.layers), default=math.nan)
+        parts.append(f"{c} {ratio(worst)} at {last.n}")
+    late = [
+        f"{p.controller} at {p.n}"
+        for p in points
+        if p.result is not None and any(x.realtime_margin > 1 for x in p.result.compute.layers)
+    ]
+    if not parts:
+        return ""
+    return (
+        "Real time, the longest solve over its period (worst layer), at the largest size each "
+        "ran to the end: "
+        + ", ".join(parts)
+        + (
+            "; longer than the period (not real time): " + ", ".join(late) + "."
+            if late
+            else "; no solve took longer than its period."
+        )
+    )
 
 
 def section(
@@ -618,7 +711,8 @@ def section(
         "max solve / period is each layer's longest solve (wall time) over its period, the "
         "real-time margin; LoS counts every interval below 5 nm on the continuous path, however "
         "shallow (closest says how deep); a point's wall time includes about a second of the "
-        "process's start. "
+        f"process's start. A point that ran in under {REPEAT_BELOW_S:.0f} s was run "
+        f"{about['repeats']} times: its compute is the median, with the runs' range. "
         f"Measured at commit {about['commit']}, {about['date']}, {about['machine']}; the "
         f"points took {about['seconds']:.0f} s in all.",
         "",
@@ -630,6 +724,7 @@ def section(
         "(scenarios 1–6, MATLAB fmincon). Here:",
         "",
         *(f"- {verdict(points, c)}" for c in others),
+        *(f"- {text}" for text in [realtime(points, controllers)] if text),
     ]
     return lines
 
@@ -675,6 +770,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--budget", type=float, default=BUDGET_S, help="seconds per point (default %(default)g)"
     )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=REPEATS,
+        help=f"runs of a point under {REPEAT_BELOW_S:g} s, for medians (default %(default)s)",
+    )
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument(
         "--out", type=Path, default=RESULTS, help="where everything goes (default examples/results)"
@@ -703,7 +804,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 points.append(p)
                 at_n.append(p)
                 print(f"[saving] {n} aircraft, {c} …", file=sys.stderr, flush=True)
-                run_point(p, args.budget)
+                run_repeats(p, args.budget, args.repeat)
                 add_point_reductions(at_n)
                 print(" | ".join(row(p)), flush=True)
     except KeyboardInterrupt:
@@ -713,6 +814,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     about = {
         "seed": args.seed,
         "budget_s": args.budget,
+        "repeats": args.repeat,
         "commit": commit,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "machine": f"{os.cpu_count()} cores ({platform.processor() or platform.machine()}, "

@@ -18,6 +18,7 @@ from saving import (
     crossing_traffic,
     plot_curve,
     run_point,
+    run_repeats,
     section,
     sector_side_m,
     verdict,
@@ -117,28 +118,38 @@ def test_the_curve_and_the_section_are_written_with_or_without_sl_ac(
     controllers = ["blc", "blc-sep", "sl-ac"] if with_sl_ac else ["blc", "blc-sep"]
     plot_curve(points, tmp_path / "saving.png", controllers)
     assert (tmp_path / "saving.png").stat().st_size > 0
-    about = {"seed": 1, "budget_s": 60.0, "commit": "abc", "date": "today", "machine": "m"}
+    about = {
+        "seed": 1,
+        "budget_s": 60.0,
+        "repeats": 3,
+        "commit": "abc",
+        "date": "today",
+        "machine": "m",
+    }
     text = "\n".join(
         section(points, controllers, "results/saving.png", about | {"seconds": 3.0, "files": "f"})
     )
     assert "![The saving curve](results/saving.png)" in text
     if with_sl_ac:
         assert (
-            "**blc** is cheaper, but below the thesis's band, with 1 and 2 aircraft (50 %, 50 %)"
+            "**blc** is cheaper, but short of the thesis's band, with 1 and 2 aircraft (50 %, 50 %)"
             in text
         )
         assert "lower bound), with 5 aircraft (> 50 %)" in text
     else:
-        assert "no eq. 29 with 1, 2 and 5 aircraft" in text
+        assert "without eq. 29 with 1, 2 and 5 aircraft" in text
 
 
-def test_a_point_runs_to_the_end_in_its_own_process(tmp_path: Path) -> None:
+def test_a_point_runs_to_the_end_in_its_own_process_and_again(tmp_path: Path) -> None:
     file = tmp_path / "traffic-1.atc"
     file.write_text(crossing_traffic(1).source(), encoding="utf-8")
-    p = run_point(Point(1, "sl-ac", file, tmp_path / "traffic-1.sl-ac.mcap"), 120.0)
+    p = run_repeats(Point(1, "sl-ac", file, tmp_path / "traffic-1.sl-ac.mcap"), 120.0, 2)
     assert p.status == "ok" and p.complete and p.result is not None, p.message
     assert p.result.metrics.aircraft[0].arrival_time_s is not None
     assert p.cpu_s > 0 and p.wall_s > p.cpu_s
+    # run twice (it took less than a minute): the median of two deterministic runs
+    assert p.repeats == 2 and len(p.result.compute_runs) == 2 and p.result.repeats_identical
+    assert (tmp_path / "traffic-1.sl-ac.r2.mcap").is_file()
 
 
 def test_a_point_over_its_budget_is_stopped_and_says_so(tmp_path: Path) -> None:
