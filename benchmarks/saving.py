@@ -4,6 +4,7 @@ traffic of 1 to 100 aircraft, with eq. 29's reduction beside the thesis's 85–9
     python benchmarks/saving.py                    # 1, 2, 5, 10, 20, 50, 100 aircraft
     python benchmarks/saving.py --max-n 5          # 1, 2 and 5 (a few minutes)
     python benchmarks/saving.py --controllers blc,sl-ac --budget 600 --out runs/saving
+    python benchmarks/saving.py --render           # saving.md and .png again from saving.json
 
 **Traffic.** :func:`crossing_traffic` draws ``n`` aircraft on the boundary of a square sector,
 each flying straight for a point on the opposite side, seeded (``--seed``; the same seed and
@@ -259,6 +260,7 @@ class Point:
             "status": self.status,
             "message": self.message,
             "file": str(self.file),
+            "log": str(self.log),
             "command": self.command(),
             "wall_s": self.wall_s,
             "repeats": self.repeats,
@@ -268,6 +270,33 @@ class Point:
             "figures": None if r is None else figures(r),
             "result": None if r is None else r.to_json(),
         }
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> Point:
+        """A point as :meth:`to_json` wrote it (``figures`` is derived, and not read)."""
+        file = Path(doc["file"])
+        result = doc.get("result")
+
+        def number(key: str, missing: float) -> float:
+            value = doc.get(key)
+            return missing if value is None else float(value)
+
+        return cls(
+            n=int(doc["n"]),
+            controller=str(doc["controller"]),
+            file=file,
+            log=Path(doc.get("log") or file.with_suffix(f".{doc['controller']}.mcap")),
+            status=str(doc["status"]),
+            wall_s=number("wall_s", math.nan),
+            budget_s=number("budget_s", math.inf),
+            result=None if result is None else ResultDocument.from_json(result),
+            message=str(doc.get("message", "")),
+            repeats=int(doc.get("repeats", 1)),
+            reduction=None
+            if doc.get("reduction_vs_sl_ac") is None
+            else number("reduction_vs_sl_ac", math.nan),
+            bound=doc.get("reduction_bound"),
+        )
 
 
 def figures(doc: ResultDocument) -> dict[str, Any]:
@@ -611,10 +640,10 @@ def verdict(points: Sequence[Point], controller: str) -> str:
     ]
     if unknown:
         parts.append(
-            f"without eq. 29 with {_aircraft([p.n for p in unknown])} (a run that printed "
+            f"no eq. 29 with {_aircraft([p.n for p in unknown])} (a run that printed "
             "nothing, or no SL-AC there)"
         )
-    sentence = f"**{controller}** is " + "; ".join(parts) + "."
+    sentence = f"**{controller}**: " + "; ".join(parts) + "."
     # a win: cheaper beyond the noise (a lower bound counts, an upper bound does not)
     measured = [p for p in mine if p.reduction is not None]
     wins = [p.n for p in measured if (p.reduction or 0.0) >= NOISE and p.bound != "<"]
@@ -753,6 +782,10 @@ def _commit() -> str:
         return "unknown"
 
 
+# what saving.json says of the whole run, beside its points
+ABOUT = ("seed", "budget_s", "repeats", "commit", "date", "machine", "seconds", "files")
+
+
 def write_traffic(n: int, seed: int, directory: Path) -> Path:
     path = directory / f"traffic-{n}.atc"
     path.write_text(crossing_traffic(n, seed).source(), encoding="utf-8")
@@ -780,7 +813,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=Path, default=RESULTS, help="where everything goes (default examples/results)"
     )
+    parser.add_argument(
+        "--render",
+        action="store_true",
+        help="only rewrite saving.md and saving.png from the --out directory's saving.json",
+    )
     args = parser.parse_args(argv)
+    if args.render:
+        return render(args.out)
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     unknown = sorted(set(controllers) - set(CONTROLLERS))
     if unknown or not controllers:
@@ -835,14 +875,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     # non-finite figures (a CPU time not measured) as null, as in the log
     text = json.dumps(jsonable(document), indent=1, allow_nan=False)
     (out / "saving.json").write_text(text + "\n", encoding="utf-8")
+    write_page(points, controllers, about, out)
+    for c in controllers:
+        if c != REFERENCE:
+            print(verdict(points, c))
+    print(f"[saving] wrote {out / 'saving.json'} and the page's section in {seconds:.0f} s")
+    return 0
+
+
+def write_page(
+    points: Sequence[Point], controllers: Sequence[str], about: dict[str, Any], out: Path
+) -> None:
+    """``out``/saving.md, the page's section, and ``out``/saving.png, its picture."""
     png = out / "saving.png"
     fragment = section(points, controllers, os.path.relpath(png, EXAMPLES), about)
     (out / "saving.md").write_text("\n".join(fragment) + "\n", encoding="utf-8")
     plot_curve(points, png, controllers)
-    for c in controllers:
-        if c != REFERENCE:
-            print(verdict(points, c))
-    print(f"[saving] wrote {out / 'saving.json'}, {png}, {out / 'saving.md'} in {seconds:.0f} s")
+
+
+def render(out: Path) -> int:
+    """The section and the picture again from ``out``/saving.json, running nothing."""
+    document = json.loads((out / "saving.json").read_text(encoding="utf-8"))
+    points = [Point.from_json(p) for p in document["points"]]
+    about = {key: document[key] for key in ABOUT}
+    write_page(points, list(document["controllers"]), about, out)
+    print(f"[saving] wrote {out / 'saving.md'} and {out / 'saving.png'} from {out / 'saving.json'}")
     return 0
 
 

@@ -5,6 +5,7 @@ and one point run in its own process, to the end and stopped at its budget."""
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -17,6 +18,7 @@ from saving import (
     add_point_reductions,
     crossing_traffic,
     plot_curve,
+    row,
     run_point,
     run_repeats,
     section,
@@ -25,6 +27,7 @@ from saving import (
 )
 
 from atcctl.check import check_source
+from atcctl.io.jsonenc import jsonable
 from atcctl.model.results import Compute, ResultDocument
 from tests.conftest import made_up_result
 
@@ -115,6 +118,10 @@ def test_the_curve_and_the_section_are_written_with_or_without_sl_ac(
             p.n = n
         add_point_reductions(at_n)
         points += at_n
+    # saving.json keeps what the table and the section need (`--render` reads it back)
+    for p in points:
+        again = Point.from_json(json.loads(json.dumps(jsonable(p.to_json()))))
+        assert row(again) == row(p) and again.bound == p.bound
     controllers = ["blc", "blc-sep", "sl-ac"] if with_sl_ac else ["blc", "blc-sep"]
     plot_curve(points, tmp_path / "saving.png", controllers)
     assert (tmp_path / "saving.png").stat().st_size > 0
@@ -132,12 +139,12 @@ def test_the_curve_and_the_section_are_written_with_or_without_sl_ac(
     assert "![The saving curve](results/saving.png)" in text
     if with_sl_ac:
         assert (
-            "**blc** is cheaper, but short of the thesis's band, with 1 and 2 aircraft (50 %, 50 %)"
+            "**blc**: cheaper, but short of the thesis's band, with 1 and 2 aircraft (50 %, 50 %)"
             in text
         )
         assert "lower bound), with 5 aircraft (> 50 %)" in text
     else:
-        assert "without eq. 29 with 1, 2 and 5 aircraft" in text
+        assert "no eq. 29 with 1, 2 and 5 aircraft" in text
 
 
 def test_a_point_runs_to_the_end_in_its_own_process_and_again(tmp_path: Path) -> None:
