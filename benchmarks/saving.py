@@ -451,7 +451,7 @@ COLUMNS = (
     "closest",
     "arrived",
     "eq. 29 (CPU)",
-    "point's wall",
+    "wall (all runs)",
 )
 
 
@@ -739,13 +739,21 @@ def section(
         f"{about['budget_s']:.0f} s; compute is CPU time of the solving thread, eq. 29 on it; "
         "max solve / period is each layer's longest solve (wall time) over its period, the "
         "real-time margin; LoS counts every interval below 5 nm on the continuous path, however "
-        "shallow (closest says how deep); a point's wall time includes about a second of the "
-        f"process's start. A point that ran in under {REPEAT_BELOW_S:.0f} s was run "
-        f"{about['repeats']} times: its compute is the median, with the runs' range. "
+        "shallow (closest says how deep); a point's wall time, of all its runs, includes about "
+        f"a second of each process's start. A point that ran in under {REPEAT_BELOW_S:.0f} s "
+        f"was run {about['repeats']} times: its compute is the median, with the runs' range. "
         f"Measured at commit {about['commit']}, {about['date']}, {about['machine']}; the "
         f"points took {about['seconds']:.0f} s in all.",
         "",
         *markdown_table(points),
+        *(
+            [
+                "",
+                f"Not run: {_aircraft(missing)} (`--max-n`; without it, all run).",
+            ]
+            if (missing := [n for n in COUNTS if n not in {p.n for p in points}])
+            else []
+        ),
         "",
         f"![The saving curve]({image})",
         "",
