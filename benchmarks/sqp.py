@@ -102,6 +102,27 @@ TARGET_SLOPE = 1.3
 TARGET_RTI_FRACTION = 0.5  # of the full SQP's median
 
 
+@dataclass
+class Clock:
+    """Which time the figures are: CPU time of the solving thread (the default; IPOPT's is the
+    process's), or wall time (--wall). On this shared 2-core machine wall time moved ±40 %
+    with the load; CPU time does not count what other processes take."""
+
+    cpu: bool = True
+
+    def total(self, r: sqp.SqpResult) -> float:
+        return r.total_cpu_time if self.cpu else r.total_time
+
+    def solve(self, r: sqp.SqpResult) -> float:
+        return r.solve_cpu_time if self.cpu else r.solve_time
+
+    def build(self, r: sqp.SqpResult) -> float:
+        return r.build_cpu_time if self.cpu else r.build_time
+
+
+CLOCK = Clock()
+
+
 # --- the cases ---
 
 
@@ -248,10 +269,10 @@ def receding(
         problem = replace(ocp, x0=x, u_prev=u_prev)
         result = sqp.solve(problem, guess, options, costates)
         for _ in range(repeat - 1):
-            if result.total_time >= REPEAT_BELOW_S:
+            if CLOCK.total(result) >= REPEAT_BELOW_S:
                 break
             again = sqp.solve(problem, guess, options, costates)
-            result = again if again.total_time < result.total_time else result
+            result = again if CLOCK.total(again) < CLOCK.total(result) else result
         loop.ocps.append(problem)
         loop.guesses.append(guess)
         loop.results.append(result)
@@ -451,12 +472,13 @@ class IpoptNlp:
         return np.concatenate(parts)
 
     def solve(self, ocp: Ocp, guess: Array) -> tuple[Array, float, int, bool]:
-        """(inputs (n, N, 2), wall time s, IPOPT iterations, success)."""
+        """(inputs (n, N, 2), time s (CLOCK's), IPOPT iterations, success)."""
         x0 = self.initial_point(ocp, ocp.clip(guess))
         p = np.concatenate([ocp.x0.ravel(), ocp.u_prev.ravel()])
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         sol = self.solver(x0=x0, p=p, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
-        elapsed = time.perf_counter() - start
+        # the process's CPU time: all of IPOPT's threads, if it has any
+        elapsed = time.process_time() - start_cpu if CLOCK.cpu else time.perf_counter() - start
         stats = self.solver.stats()
         z = np.asarray(sol["x"], dtype=float).ravel()
         nn = self.n * self.big_n
@@ -529,7 +551,7 @@ def ours_row(case: Case, label: str, loop: Loop) -> Row:
     cold, warm = loop.results[0], loop.results[1:] or loop.results
     iterations = [r.iterations for r in warm]
     n_qp = sum(r.iterations for r in loop.results)
-    median_ms, max_ms = _ms([r.total_time for r in warm])
+    median_ms, max_ms = _ms([CLOCK.total(r) for r in warm])
     violation = max(r.violation for r in warm)
     elastic = sum(r.elastic for r in loop.results)
     notes = f"viol {violation:.0e} m (cold {cold.violation:.0e})"
@@ -544,22 +566,24 @@ def ours_row(case: Case, label: str, loop: Loop) -> Row:
         case=case.name,
         solver=label,
         warm_solves=len(warm),
-        cold_ms=1e3 * cold.total_time,
+        cold_ms=1e3 * CLOCK.total(cold),
         cold_iterations=cold.iterations,
         median_ms=median_ms,
         max_ms=max_ms,
         iterations=f"{statistics.median(iterations):g}/{max(iterations)}",
-        warm_ms=tuple(1e3 * r.total_time for r in warm),
-        qp_ms=1e3 * sum(r.solve_time for r in loop.results) / max(n_qp, 1),
-        build_ms=1e3 * sum(r.build_time for r in loop.results) / max(n_qp, 1),
+        warm_ms=tuple(1e3 * CLOCK.total(r) for r in warm),
+        qp_ms=1e3 * sum(CLOCK.solve(r) for r in loop.results) / max(n_qp, 1),
+        build_ms=1e3 * sum(CLOCK.build(r) for r in loop.results) / max(n_qp, 1),
         status=_statuses([r.status.value for r in loop.results])
         + (f" elastic:{elastic}" if elastic else ""),
         extra=notes,
         qps_per_solve=n_qp / len(loop.results),
         split_s=(
-            statistics.median(r.build_time for r in loop.results),
-            statistics.median(r.solve_time for r in loop.results),
-            statistics.median(r.total_time - r.build_time - r.solve_time for r in loop.results),
+            statistics.median(CLOCK.build(r) for r in loop.results),
+            statistics.median(CLOCK.solve(r) for r in loop.results),
+            statistics.median(
+                CLOCK.total(r) - CLOCK.build(r) - CLOCK.solve(r) for r in loop.results
+            ),
         ),
     )
 
@@ -958,6 +982,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-ipopt", action="store_true", help="skip the CasADi/IPOPT rows")
     parser.add_argument(
+        "--wall", action="store_true", help="wall time instead of CPU time (the default)"
+    )
+    parser.add_argument(
         "--cases", nargs="+", metavar="CASE", help="run only these cases, e.g. '50 ac N=15'"
     )
     parser.add_argument(
@@ -976,6 +1003,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="cProfile these cases' loops on the primary backend afterwards, e.g. '10 ac N=15'",
     )
     args = parser.parse_args(argv)
+    CLOCK.cpu = not args.wall
     wind = (float(args.wind[0]), float(args.wind[1]))
     ca = None if args.no_ipopt else _casadi()
     # the default first: its loop gives IPOPT its problems and the targets their figures
@@ -1001,7 +1029,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for case in all_cases:
         print(describe(case))
     print(
-        "times: sqp.solve's total_time (wall: QP assembly, backend, line search); 'warm' is the "
+        f"times: {'CPU time of the solving thread' if CLOCK.cpu else 'wall time'} of sqp.solve "
+        "(QP assembly, backend, line search); 'warm' is the "
         "number of warm solves,\nmedian/max over them; ms/QP = solve_time / iterations (the "
         "backend through qpsolvers), build the assembly."
     )

@@ -371,16 +371,24 @@ def _solve_once(
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
-    def qp_at(penalty: float | None, z: Array | None) -> tuple[Qp, QpResult]:
-        nonlocal build_time, build_cpu, solve_time, solve_cpu
+    def build(penalty: float | None, z: Array | None) -> Qp:
+        nonlocal build_time, build_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
         qp = builder.build(inputs, states, lam, penalty, z)
         build_time += time.perf_counter() - t0
         build_cpu += time.thread_time() - c0
+        return qp
+
+    def solved(qp: Qp) -> QpResult:
+        nonlocal solve_time, solve_cpu
         res = solve_qp(qp, opts.qp, opts.fallback)
         solve_time += res.solve_time
         solve_cpu += res.solve_cpu_time
-        return qp, res
+        return res
+
+    def qp_at(penalty: float | None, z: Array | None) -> tuple[Qp, QpResult]:
+        qp = build(penalty, z)
+        return qp, solved(qp)
 
     multipliers: Array | None = None  # the last QP's inequality multipliers
     # The circles' curvature (QpBuilder._circle_curvature) is for the local phase: after a full
@@ -390,6 +398,7 @@ def _solve_once(
     # curves down along or that is CURVED_STEP_RATIO times the last step taken, is replaced by
     # the convex QP; one whose step the line search rejects costs its iteration. Either way the
     # local phase starts again only at half the KKT residual it failed at.
+    last: QpResult | None = None  # the last QP's solution
     local_phase = False
     local_kkt = LOCAL_KKT
     previous_kkt = np.inf
@@ -398,7 +407,19 @@ def _solve_once(
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
         curved = local_phase
-        qp, res = qp_at(penalty, multipliers if curved else None)
+        qp = build(penalty, multipliers if curved else None)
+        if last is not None and last.z.size == qp.h.size and last.z_box.size == qp.q.size:
+            # The NLP's KKT residual at this plan with the last QP's multipliers (their estimate
+            # for the plan its step led to), from this QP's gradients: for a converging SQP it
+            # falls with the square of the step, whereas the residual with this QP's own
+            # multipliers is about the size of its step's curvature term, P·d, and near the
+            # solution sits at the rounding floor of the rollouts.
+            here = _kkt_residual(qp, last, builder.reference_point(inputs))
+            if here <= opts.tolerance:
+                kkt = here
+                status = SqpStatus.SOLVED
+                break
+        res = solved(qp)
         if curved and (
             not res.found
             or float(res.x @ (qp.P @ res.x)) < 0.0
@@ -418,6 +439,7 @@ def _solve_once(
             status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
             break
         multipliers = res.z
+        last = res
         backend = res.backend
         lam = -res.y.reshape(shape) / STATE_SCALE
         kkt = _kkt_residual(qp, res, builder.reference_point(inputs))
