@@ -99,7 +99,8 @@ TARGET_TEN_MAX = 80.0
 TARGET_FIFTY_MEDIAN = 500.0
 TARGET_FIFTY_IPOPT = 0.25  # at most this fraction of IPOPT's median on the same problems
 TARGET_SLOPE = 1.3
-TARGET_RTI_FRACTION = 0.5  # of the full SQP's median
+TARGET_RTI_FRACTION = 0.5  # of the full SQP's median, with RTI_WIND in the plant
+RTI_WIND = (10.0, -5.0)  # m/s
 
 
 @dataclass
@@ -778,6 +779,7 @@ def measure(
     repeat: int,
 ) -> Measured:
     out = Measured()
+    primary = backends[0]
     started = time.perf_counter()
     for case in all_cases:
         # from 100 aircraft the default backend only: a QP there takes seconds to a minute
@@ -793,6 +795,13 @@ def measure(
                 options = sqp.SqpOptions(mode=SqpMode.RTI, qp=backend, fallback=None)
                 loop = receding(case.ocp, case.solves, options, wind, repeat)
                 out.add(ours_row(case, f"{backend} RTI", loop))
+            # RTI's case is a plant the model does not know: without one the warm full SQP
+            # needs one QP too, and the two cost the same
+            disturbed = wind if wind != (0.0, 0.0) else RTI_WIND
+            for mode, label in ((SqpMode.FULL, "full"), (SqpMode.RTI, "RTI")):
+                options = sqp.SqpOptions(mode=mode, qp=primary, fallback=None)
+                loop = receding(case.ocp, case.solves, options, disturbed, repeat)
+                out.add(ours_row(case, f"{primary} {label}, wind", loop))
         if ca is not None:
             limit = case.solves if case.ocp.n_aircraft < 50 else min(case.solves, 3)
             if case.ocp.n_aircraft <= IPOPT_MAX_AIRCRAFT:
@@ -866,7 +875,7 @@ def targets(m: Measured, all_cases: Sequence[Case], primary: str) -> list[Target
 def targets_traffic(m: Measured, growth: float, primary: str) -> list[Target]:
     """Issue 12's targets, on the primary backend."""
     ten, fifty = ("10 ac N=15", primary), ("50 ac N=15", primary)
-    full, rti = ("1 ac N=60", primary), ("1 ac N=60", f"{primary} RTI")
+    full, rti = ("1 ac N=60", f"{primary} full, wind"), ("1 ac N=60", f"{primary} RTI, wind")
     ipopt = m.median.get(("50 ac N=15", "ipopt"))
     ours = [r for r in m.rows if r.solver != "ipopt"]
     stalled = [r.case + " " + r.solver for r in ours if "stalled" in r.status]
@@ -906,7 +915,7 @@ def targets_traffic(m: Measured, growth: float, primary: str) -> list[Target]:
         ),
         ("no 'stalled' in any case", not stalled, ", ".join(stalled) or "none"),
         (
-            f"RTI ≤ {TARGET_RTI_FRACTION:g}× the full SQP (1 ac N=60 medians)",
+            f"RTI ≤ {TARGET_RTI_FRACTION:g}× the full SQP (1 ac N=60, wind, medians)",
             None
             if rti not in m.median or full not in m.median
             else m.median[rti] <= TARGET_RTI_FRACTION * m.median[full],
