@@ -3,7 +3,8 @@
 A controller turns plant observations into held inputs. It knows nothing of the scheduler or the
 log: it offers its events (period, priority, callback) and each callback returns what it did
 (solve records, plans, setpoints) for the runner to log. docs/control.md ("Controllers") says
-what each does.
+what each does. A period's per-aircraft problems may be solved on worker processes
+(atcctl.control.pool); the warm starts stay here, so the results are the same either way.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
+from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas
@@ -31,6 +33,7 @@ from atcctl.model.scenario import (
 )
 
 Array = NDArray[np.float64]
+Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether the solve failed
 
 
 class PlantView(Protocol):
@@ -173,11 +176,32 @@ class LayerSolver:
             lam.append(c)
         return np.stack(guess), np.stack(lam)
 
-    def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> tuple[SqpResult, Array, bool]:
+    def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> Solved:
         """The SQP result, the plan to use (n, N, 2) and whether the solve failed (then the plan
         is the shifted previous one, or straight flight when there is none)."""
         guess, lam = self._warm(group, t_ms)
-        result = solve(ocp, guess, self.options, lam)
+        return self._settle(t_ms, group, ocp, guess, solve(ocp, guess, self.options, lam))
+
+    def solve_groups(
+        self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp], pool: SolvePool
+    ) -> list[Solved]:
+        """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on ``pool``'s
+        processes when it has more than one and there is more than one group. The warm starts
+        are taken and kept here, so the results do not depend on which process solved what."""
+        if pool.serial or len(groups) < 2:
+            return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
+        starts = [self._warm(g, t_ms) for g in groups]
+        jobs = [SolveJob(ocp, guess, lam) for ocp, (guess, lam) in zip(ocps, starts, strict=True)]
+        results = pool.solve_all(jobs, self.options)
+        return [
+            self._settle(t_ms, g, ocp, guess, result)
+            for g, ocp, (guess, _), result in zip(groups, ocps, starts, results, strict=True)
+        ]
+
+    def _settle(
+        self, t_ms: int, group: Sequence[int], ocp: Ocp, guess: Array | None, result: SqpResult
+    ) -> Solved:
+        """A solve's outcome: its plan remembered as the next warm start, or the fallback."""
         failed = result.status is SqpStatus.FAILED
         if failed:
             fallback = guess if guess is not None else ocp.clip(np.zeros_like(result.inputs))
@@ -188,10 +212,34 @@ class LayerSolver:
 
 
 def _solve_and_hold(
-    solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp, plant: PlantView
+    solver: LayerSolver,
+    t_ms: int,
+    groups: Sequence[Sequence[int]],
+    ocps: Sequence[Ocp],
+    plant: PlantView,
+    pool: SolvePool,
 ) -> list[Record]:
-    """Solve, hold each aircraft's first input on the plant, and say what was done."""
-    result, plan, failed = solver.solve(t_ms, group, ocp)
+    """Solve the groups, hold each aircraft's first input on the plant, and say what was done.
+    The problems are all built before any input is held: a group's problem reads only its own
+    aircraft's states and held inputs, so this is what solving and holding group by group
+    gives."""
+    records: list[Record] = []
+    solved = solver.solve_groups(t_ms, groups, ocps, pool)
+    for group, ocp, outcome in zip(groups, ocps, solved, strict=True):
+        records += _hold(solver, t_ms, group, ocp, outcome, plant)
+    return records
+
+
+def _hold(
+    solver: LayerSolver,
+    t_ms: int,
+    group: Sequence[int],
+    ocp: Ocp,
+    outcome: Solved,
+    plant: PlantView,
+) -> list[Record]:
+    """Hold each aircraft's first input of one group's plan, and say what was done."""
+    result, plan, failed = outcome
     for row, i in enumerate(group):
         plant.hold(i, plan[row, 0])
     layer = solver.layer
@@ -210,6 +258,7 @@ def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
 class SingleLevelController:
     spec: SingleLevel
     scenario: Scenario
+    pool: SolvePool = field(default_factory=SolvePool)  # for the per-aircraft solves
 
     def __post_init__(self) -> None:
         self.solver = LayerSolver(self.spec.layer, self.scenario)
@@ -220,15 +269,12 @@ class SingleLevelController:
 
     def on_solve(self, t_ms: int, plant: PlantView) -> list[Record]:
         idx = [int(i) for i in plant.active_indices()]
-        groups = [idx] if self.spec.layer.separation else [[i] for i in idx]
-        records: list[Record] = []
-        for group in groups:
-            if not group:
-                continue
-            x0 = plant.states[group].copy()
-            ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-            records += _solve_and_hold(self.solver, t_ms, group, ocp, plant)
-        return records
+        groups = [g for g in ([idx] if self.spec.layer.separation else [[i] for i in idx]) if g]
+        ocps = [
+            self.solver.ocp(plant.states[g].copy(), _u_prev(plant, g), self.destinations[g])
+            for g in groups
+        ]
+        return _solve_and_hold(self.solver, t_ms, groups, ocps, plant, self.pool)
 
 
 @dataclass
@@ -247,6 +293,7 @@ class BiLevelController:
     scenario: Scenario
     setpoints: dict[int, _Setpoints] = field(default_factory=dict)
     predicted: dict[int, tuple[int, Array]] = field(default_factory=dict)  # t → next global x0
+    pool: SolvePool = field(default_factory=SolvePool)  # for the per-aircraft local solves
 
     def __post_init__(self) -> None:
         self.global_solver = LayerSolver(self.spec.global_layer, self.scenario)
@@ -328,20 +375,19 @@ class BiLevelController:
     def on_local(self, t_ms: int, plant: PlantView) -> list[Record]:
         idx = [int(i) for i in plant.active_indices()]
         layer = self.spec.local_layer
-        groups = [idx] if layer.separation else [[i] for i in idx]
-        records: list[Record] = []
+        groups = [g for g in ([idx] if layer.separation else [[i] for i in idx]) if g]
+        ocps = []
         for group in groups:
-            if not group:
-                continue
             x0 = plant.states[group].copy()
-            ocp = self.local_solver.ocp(
-                x0,
-                _u_prev(plant, group),
-                self._targets(t_ms, group, x0),
-                self._constraints(t_ms, group),
+            ocps.append(
+                self.local_solver.ocp(
+                    x0,
+                    _u_prev(plant, group),
+                    self._targets(t_ms, group, x0),
+                    self._constraints(t_ms, group),
+                )
             )
-            records += _solve_and_hold(self.local_solver, t_ms, group, ocp, plant)
-        return records
+        return _solve_and_hold(self.local_solver, t_ms, groups, ocps, plant, self.pool)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
@@ -392,8 +438,11 @@ class BiLevelController:
 
 
 def build_controller(
-    spec: Controller, scenario: Scenario
+    spec: Controller, scenario: Scenario, pool: SolvePool | None = None
 ) -> SingleLevelController | BiLevelController:
+    """The controller for ``spec``; its per-aircraft solves go to ``pool`` (default: solved in
+    this process)."""
+    pool = pool if pool is not None else SolvePool()
     if isinstance(spec, SingleLevel):
-        return SingleLevelController(spec, scenario)
-    return BiLevelController(spec, scenario)
+        return SingleLevelController(spec, scenario, pool)
+    return BiLevelController(spec, scenario, pool=pool)

@@ -28,6 +28,7 @@ from atcctl.control.controllers import (
     SolveRecord,
     build_controller,
 )
+from atcctl.control.pool import SolvePool, WorkerLost
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
@@ -69,6 +70,16 @@ class SolveOutOfMemory(Exception):
         )
 
 
+class SolverProcessLost(Exception):
+    """A solver process (``--workers``) ended in the middle of a solve: killed, or crashed in a
+    QP backend's native code; raised once the log is closed with what ran."""
+
+    def __init__(self, layer: str, t_ms: int, why: str, log: Path | None) -> None:
+        self.layer, self.t_ms, self.log = layer, t_ms, log
+        kept = "; the log keeps what ran" if log is not None else ""
+        super().__init__(f"{why}, solving layer {layer} at t = {t_ms / 1000:g} s{kept}")
+
+
 def _estimate(scenario: Scenario, spec: Controller, layer: Layer) -> str:
     size = layer_size(scenario, spec, layer)
     return "no estimate" if size is None else size.summary()
@@ -82,9 +93,17 @@ def _solving_layer(spec: Controller, kind: str) -> Layer | None:
 
 
 @dataclass
-class _OutOfMemory:
+class _SolveFailure:
+    """A solve that stopped the run: its layer and time, and what went wrong (``lost``, a
+    solver process ended: why; else it ran out of memory)."""
+
     layer: Layer | None = None
     t_ms: int = 0
+    lost: str | None = None
+
+    def reason(self) -> str:
+        """The ``interrupted`` event's reason."""
+        return "out of memory" if self.lost is None else "solver process lost"
 
 
 @dataclass(frozen=True)
@@ -233,11 +252,16 @@ def run(
     log_path: Path | None = None,
     progress: Callable[[Progress], None] | None = None,
     overrides: Sequence[Override] = (),
+    workers: int = 1,
 ) -> RunResult:
     """Run ``spec`` on ``scenario``; ``overrides`` (the settings a sweep gave outside the file)
-    are recorded in the log so that `report` rebuilds the same scenario."""
+    are recorded in the log so that `report` rebuilds the same scenario. ``workers`` processes
+    solve a period's per-aircraft problems (atcctl.control.pool; 1: all in this process): the
+    run flies and logs the same either way, but for the measured times."""
     plant = Plant(scenario)
-    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario)
+    # no processes until a period has more than one problem; ended after the log is closed
+    pool = SolvePool(workers)
+    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario, pool)
     layers = layer_infos(spec)
     derived = spec.derived_from
     log = None
@@ -250,7 +274,7 @@ def run(
     end_ms = scenario.settings.duration_cap_ms
     step_ms = scenario.settings.step_ms
     periods = {layer.key: layer.period_s for layer in layers}
-    oom = _OutOfMemory()
+    failure = _SolveFailure()
 
     def controller_event(
         callback: Callable[[int, Plant], list[Record]], kind: str
@@ -263,9 +287,12 @@ def run(
             except MemoryError:
                 # Remember where, and stop: leaving the handler drops the traceback and with it
                 # the failed solve's arrays, so that the metrics and the log can still be written.
-                oom.layer, oom.t_ms = _solving_layer(spec, kind), t_ms
+                failure.layer, failure.t_ms = _solving_layer(spec, kind), t_ms
                 records = []
-            if oom.layer is not None:
+            except WorkerLost as e:
+                failure.layer, failure.t_ms, failure.lost = _solving_layer(spec, kind), t_ms, str(e)
+                records = []
+            if failure.layer is not None:
                 return
             for r in records:
                 rec.record(r)
@@ -300,21 +327,24 @@ def run(
     log_error: LogWriteError | None = None
     # Whatever ends the run (the end, Ctrl-C, a failure), the log gets the metrics of what ran
     # and is closed; the SIGINT handler stays in place until then and ignores Ctrl-C while the
-    # run closes, so a Ctrl-C cannot cut it.
-    with _sigint_stops() as stop:
+    # run closes, so a Ctrl-C cannot cut it. The solver processes end after that (waiting for
+    # any solve still running when the run was cut), before the handler goes.
+    with _sigint_stops() as stop, pool:
         try:
             try:
                 scheduler.run(
                     end_ms,
-                    stop=lambda: stop.asked() or oom.layer is not None or not plant.active.any(),
+                    stop=lambda: (
+                        stop.asked() or failure.layer is not None or not plant.active.any()
+                    ),
                 )
-                interrupted = stop.asked() or oom.layer is not None
+                interrupted = stop.asked() or failure.layer is not None
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
             except LogWriteError as e:  # a full disk: the run stops, what it logged stays
                 interrupted, log_error = True, e
             if interrupted and log is not None and log_error is None:
-                reason = "out of memory" if oom.layer is not None else "SIGINT"
+                reason = "SIGINT" if failure.layer is None else failure.reason()
                 try:
                     log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": reason})
                 except LogWriteError as e:
@@ -328,9 +358,11 @@ def run(
                     _close_log(log, metrics)
                 except LogWriteError as e:
                     log_error = e
-    if oom.layer is not None:
+    if failure.layer is not None and failure.lost is not None:
+        raise SolverProcessLost(failure.layer.name, failure.t_ms, failure.lost, log_path)
+    if failure.layer is not None:
         raise SolveOutOfMemory(
-            oom.layer.name, oom.t_ms, _estimate(scenario, spec, oom.layer), log_path
+            failure.layer.name, failure.t_ms, _estimate(scenario, spec, failure.layer), log_path
         )
     return RunResult(
         scenario,

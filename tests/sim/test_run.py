@@ -1,9 +1,14 @@
-"""Whole runs: repeatable trajectories, a log that gives back the run's metrics, Ctrl-C."""
+"""Whole runs: repeatable trajectories, a log that gives back the run's metrics, Ctrl-C, solver
+processes (``workers``) that change nothing but the measured times."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import signal
 from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,14 +17,18 @@ import numpy as np
 import pytest
 import zstandard
 
+from atcctl.control import pool as pool_module
+from atcctl.control.controllers import PlanRecord, SetpointRecord, SolveRecord
+from atcctl.control.pool import SolvePool
 from atcctl.io.mcap_log import LogWriter, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.records import SolveStats
 from atcctl.model.resolve import derive_controller
 from atcctl.model.results import LayerCompute, RunMetrics
 from atcctl.model.scenario import Controller, Scenario
+from atcctl.sim import run as run_module
 from atcctl.sim.replay import metrics_from_log
-from atcctl.sim.run import Progress, RunResult, run
+from atcctl.sim.run import Progress, RunResult, SolverProcessLost, run
 from tests.conftest import EXAMPLES
 from tests.sim.conftest import compile_scenario
 
@@ -260,3 +269,145 @@ def test_a_solve_in_elastic_mode_is_an_event_in_the_log(tmp_path: Path) -> None:
     events = [e for e in logged.events if e.kind == "elastic"]
     assert [e.t_ms for e in events] == [s.t_ms for s in elastic]
     assert events[0].data["layer"] == "sl" and events[0].data["aircraft"] == ["A", "B"]
+
+
+def four_aircraft(minutes: int) -> Scenario:
+    """scenario6_four_aircraft.atc, cut short: four aircraft whose local layers (and SL-DC's)
+    have separation off, so each period's local solves are four problems."""
+    return shortened(
+        "scenario6_four_aircraft.atc", "duration    45 min", f"duration    {minutes} min"
+    )
+
+
+@dataclass
+class Batches:
+    """What a run's pool was given: the size of each batch, and every worker process seen."""
+
+    sizes: list[int] = field(default_factory=list)
+    processes: list[multiprocessing.process.BaseProcess] = field(default_factory=list)
+
+
+@pytest.fixture
+def batches(monkeypatch: pytest.MonkeyPatch) -> Batches:
+    seen = Batches()
+    real = SolvePool.solve_all
+
+    def solve_all(self: SolvePool, jobs: Any, options: Any) -> Any:
+        out = real(self, jobs, options)
+        seen.sizes.append(len(jobs))
+        seen.processes += [p for p in multiprocessing.active_children() if p not in seen.processes]
+        return out
+
+    monkeypatch.setattr(SolvePool, "solve_all", solve_all)
+    return seen
+
+
+def recorded(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """Every record the controller hands the runner, in order, as it hands them."""
+    records: list[Any] = []
+    real = run_module._Recorder.record
+
+    def record(self: Any, rec: Any) -> None:
+        records.append(rec)
+        real(self, rec)
+
+    monkeypatch.setattr(run_module._Recorder, "record", record)
+    return records
+
+
+def assert_same_records(a: list[Any], b: list[Any]) -> None:
+    """The same plans, setpoints and solves, arrays to the last bit; the solves' measured times
+    aside."""
+    assert [type(r) for r in a] == [type(r) for r in b]
+    for x, y in zip(a, b, strict=True):
+        assert (x.t_ms, x.aircraft) == (y.t_ms, y.aircraft)
+        if isinstance(x, PlanRecord):
+            assert np.array_equal(x.states, y.states) and np.array_equal(x.inputs, y.inputs)
+        elif isinstance(x, SetpointRecord):
+            assert np.array_equal(x.times_ms, y.times_ms)
+            assert np.array_equal(x.positions, y.positions)
+        else:
+            assert isinstance(x, SolveRecord) and isinstance(y, SolveRecord)
+            assert x.failed == y.failed
+            rx, ry = x.result, y.result
+            assert np.array_equal(rx.inputs, ry.inputs) and np.array_equal(rx.states, ry.states)
+            assert np.array_equal(rx.costates, ry.costates)
+            assert (rx.status, rx.iterations, rx.objective, rx.kkt, rx.violation) == (
+                ry.status,
+                ry.iterations,
+                ry.objective,
+                ry.kkt,
+                ry.violation,
+            )
+
+
+@pytest.mark.parametrize("name", ["blc", "sl-dc"])
+def test_solver_processes_fly_and_log_the_bits_of_one_process(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, name: str
+) -> None:
+    scenario = four_aircraft(minutes=15)
+    spec = controller(scenario, name)
+    records = recorded(monkeypatch)
+    serial = run(scenario, spec, tmp_path / "serial.mcap", workers=1)
+    serial_records = records[:]
+    assert not batches.processes
+    records.clear()
+    parallel = run(scenario, spec, tmp_path / "parallel.mcap", workers=2)
+    assert max(batches.sizes) == 4 and len(batches.processes) == 2  # the batches went out
+    assert not multiprocessing.active_children()  # and the pool ended with the run
+    assert all(not p.is_alive() for p in batches.processes)
+
+    assert_same_path(serial, parallel)
+    assert_same_records(serial_records, records)
+    assert without_timing(serial.solves) == without_timing(parallel.solves)
+    assert without_compute_times(serial.metrics) == without_compute_times(parallel.metrics)
+    a, b = read_log(tmp_path / "serial.mcap"), read_log(tmp_path / "parallel.mcap")
+    assert a.complete and b.complete
+    assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
+    assert np.array_equal(a.states, b.states, equal_nan=True)
+    assert without_timing(a.solves) == without_timing(b.solves)
+
+
+def test_a_ctrl_c_while_the_workers_solve_ends_the_run_and_its_pool(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches
+) -> None:
+    """Two Ctrl-C while the run waits for a batch: the first asks it to stop, the second
+    interrupts the wait; the log is finished and no solver process outlives the run."""
+    scenario = four_aircraft(minutes=15)
+    log = tmp_path / "stopped.mcap"
+
+    def twice(function: Callable[..., Any]) -> Callable[..., Any]:
+        return interrupt_on_call(30, interrupt_on_call(30, function))
+
+    monkeypatch.setattr(Future, "result", twice(Future.result))
+    result = run(scenario, controller(scenario, "blc"), log, workers=2)
+    monkeypatch.undo()
+    assert result.interrupted and batches.processes
+    assert not multiprocessing.active_children()
+    logged = read_log(log)
+    assert logged.complete and logged.metrics is not None and logged.metrics.interrupted
+    assert [e.data["reason"] for e in logged.events if e.kind == "interrupted"] == ["SIGINT"]
+
+
+def _lost(ocp: Any, guess: Any, options: Any, costates: Any) -> Any:
+    """In place of sqp.solve in a worker: the worker dies (module-level: it is sent by name)."""
+    os._exit(1)
+
+
+def test_a_lost_solver_process_stops_the_run_with_its_log_closed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario = four_aircraft(minutes=15)
+    log = tmp_path / "lost.mcap"
+    monkeypatch.setattr(pool_module, "solve", _lost)
+    with pytest.raises(SolverProcessLost) as caught:
+        run(scenario, controller(scenario, "blc"), log, workers=2)
+    assert (caught.value.layer, caught.value.t_ms, caught.value.log) == ("detailed", 0, log)
+    assert str(caught.value).startswith("a solver process ended in the middle of a solve")
+    assert str(caught.value).endswith("solving layer detailed at t = 0 s; the log keeps what ran")
+    assert not multiprocessing.active_children()
+    logged = read_log(log)
+    assert logged.complete and logged.metrics is not None and logged.metrics.interrupted
+    reasons = [e.data["reason"] for e in logged.events if e.kind == "interrupted"]
+    assert reasons == ["solver process lost"]
+    assert [s.layer for s in logged.solves] == ["rough"]  # the global solve before it
