@@ -30,6 +30,13 @@ class OutputFormat(StrEnum):
     JSON = "json"
 
 
+WORKERS_HELP = (
+    "Processes that solve each period's per-aircraft problems at once (a layer with separation "
+    "off has one per aircraft); 1 solves them in this process. The results are the same bit "
+    "for bit whatever N is, but for the measured times."
+)
+
+
 class PlotKind(StrEnum):
     """The kinds of atcctl.report.plot.KINDS (kept here: the command's options are read before
     anything draws, and tests/report/test_plot.py checks the two agree)."""
@@ -91,6 +98,15 @@ def run_command(
         Path | None, typer.Option("--out", "-o", help="The MCAP log (default runs/FILE.NAME.mcap).")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            metavar="N",
+            help=f"{WORKERS_HELP} Default: the cores this process may use.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run a scenario with one controller, log it to MCAP and print a summary.
 
@@ -98,7 +114,7 @@ def run_command(
     """
     from atcctl.cli_run import run_one
 
-    run_one(file, controller, out, as_json)
+    run_one(file, controller, out, as_json, workers)
 
 
 @app.command()
@@ -129,12 +145,21 @@ def compare(
             "its range (the trajectories are checked to be the same each time).",
         ),
     ] = 1,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            metavar="N",
+            help=f"{WORKERS_HELP} Default: the cores this process may use.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
     against SL-AC when SL-AC is among them). One MCAP log per controller."""
     from atcctl.cli_run import compare_runs
 
-    compare_runs(file, controllers, out, as_json, plots, repeat)
+    compare_runs(file, controllers, out, as_json, plots, repeat, workers)
 
 
 @app.command()
@@ -177,12 +202,21 @@ def sweep_command(
             "the median, with its range (the trajectories are checked to be the same each time).",
         ),
     ] = 1,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            metavar="N",
+            help=f"{WORKERS_HELP} Per point: the points already run --jobs at once, so the "
+            "default is 1.",
+        ),
+    ] = 1,
 ) -> None:
     """Run one controller over a grid of settings, each point in its own process, and tabulate
     every point's metrics and compute against SL-AC's (eq. 29)."""
     from atcctl.cli_sweep import sweep_grid
 
-    sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat)
+    sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat, workers)
 
 
 @app.command("plot")

@@ -24,6 +24,7 @@ from atcctl.cli_common import (
     fail,
     internal_error,
 )
+from atcctl.control.pool import usable_cores
 from atcctl.diagnostics import summary_line
 from atcctl.io.format import LogBusyError, LogWriteError
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
@@ -36,7 +37,7 @@ from atcctl.report.render import render
 from atcctl.report.summary import compare_table, run_summary
 from atcctl.sim.replay import metrics_from_log
 from atcctl.sim.run import Progress as RunProgress
-from atcctl.sim.run import RunResult, SolveOutOfMemory, run
+from atcctl.sim.run import RunResult, SolveOutOfMemory, SolverProcessLost, run
 
 
 def _load(path: Path, err: Console) -> Scenario:
@@ -77,8 +78,22 @@ def _writable(path: Path, err: Console) -> None:
         raise fail(err, f"cannot write the log '{path}': {e.strerror or e}") from None
 
 
+def _workers(workers: int | None, err: Console) -> int:
+    """``--workers``, checked; not given: the cores this process may use."""
+    if workers is None:
+        return usable_cores()
+    if workers < 1:
+        raise fail(err, f"--workers must be at least 1, found {workers}")
+    return workers
+
+
 def _run_one(
-    scenario: Scenario, spec: Controller, out: Path | None, err: Console, label: str
+    scenario: Scenario,
+    spec: Controller,
+    out: Path | None,
+    err: Console,
+    label: str,
+    workers: int,
 ) -> RunResult:
     end_s = scenario.settings.duration_cap_ms / 1000.0
     with Progress(
@@ -89,6 +104,9 @@ def _run_one(
         console=err,
         transient=True,
         disable=not err.is_terminal,
+        # no refresh thread when solver processes may be forked from this process: a worker
+        # must not inherit the console's lock held by that thread (as in cli_sweep)
+        auto_refresh=workers == 1,
     ) as bar:
         task = bar.add_task(label, total=end_s, info="")
         last = [0.0]
@@ -103,15 +121,16 @@ def _run_one(
                     info=f"t {t:,.0f}/{end_s:,.0f} s  "
                     f"{p.solves} solves  worst solve/period {p.worst_margin:.1%}  "
                     f"{p.active} flying",
+                    refresh=True,
                 )
 
         try:
-            return run(scenario, spec, out, progress)
+            return run(scenario, spec, out, progress, workers=workers)
         except LogBusyError as e:
             raise fail(err, str(e)) from None
         except LogWriteError as e:  # before the first step: nothing ran
             raise fail(err, f"{e}; nothing ran", EXIT_ERRORS) from None
-        except SolveOutOfMemory as e:  # the run has closed its log with what ran
+        except (SolveOutOfMemory, SolverProcessLost) as e:  # the log is closed with what ran
             raise fail(err, str(e), EXIT_ERRORS) from None
 
 
@@ -137,13 +156,16 @@ def _documents(file: str, title: str, results: list[ResultDocument]) -> dict[str
     return {"file": file, "scenario": title, "results": [r.to_json() for r in results]}
 
 
-def run_one(file: Path, controller: str | None, out: Path | None, as_json: bool) -> None:
+def run_one(
+    file: Path, controller: str | None, out: Path | None, as_json: bool, workers: int | None = None
+) -> None:
     stdout, err = consoles()
+    n_workers = _workers(workers, err)
     scenario = _load(file, err)
     spec = _controller(scenario, controller, err)
     log = out or _default_log(Path("runs"), file, spec.name)
     _writable(log, err)
-    result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}")
+    result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}", n_workers)
     doc = ResultDocument(spec.name, spec.derived_from, str(log), result.metrics)
     if as_json:
         stdout.print_json(json.dumps(_documents(str(file), scenario.title, [doc])))
@@ -161,10 +183,12 @@ def compare_runs(
     as_json: bool,
     plots: Path | None,
     repeat: int = 1,
+    workers: int | None = None,
 ) -> None:
     stdout, err = consoles()
     if repeat < 1:
         raise fail(err, f"--repeat must be at least 1, found {repeat}")
+    n_workers = _workers(workers, err)
     scenario = _load(file, err)
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     if not names:
@@ -189,7 +213,8 @@ def compare_runs(
             if k == 1:
                 logs.append(log)
             again = f" · repeat {k}/{repeat}" if repeat > 1 else ""
-            result = _run_one(scenario, spec, log, err, f"{file.name} · {spec.name}{again}")
+            label = f"{file.name} · {spec.name}{again}"
+            result = _run_one(scenario, spec, log, err, label, n_workers)
             runs[spec.name].append(
                 ResultDocument(spec.name, spec.derived_from, str(log), result.metrics)
             )

@@ -62,6 +62,7 @@ def sweep_grid(
     as_json: bool,
     plots: Path | None,
     repeat: int = 1,
+    workers: int = 1,
 ) -> None:
     # a sweep's table has a column per layer, and with repeats a range under each figure
     stdout, err = consoles(width=160 if repeat <= 1 else 200)
@@ -79,6 +80,8 @@ def sweep_grid(
         raise fail(err, f"--jobs must be at least 1, found {jobs}")
     if repeat < 1:
         raise fail(err, f"--repeat must be at least 1, found {repeat}")
+    if workers < 1:
+        raise fail(err, f"--workers must be at least 1, found {workers}")
     base = _check(source, file, (), err)
     if base.scenario is None:
         for d in base.diagnostics:
@@ -133,7 +136,7 @@ def sweep_grid(
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total, refresh=True)
 
-        result = sweep(source, str(file), controller, axes, jobs, out, progress, repeat)
+        result = sweep(source, str(file), controller, axes, jobs, out, progress, repeat, workers)
     if result.interrupted:
         err.print(
             f"[yellow]interrupted[/yellow]: {len(result.points)} of {n_points} points "

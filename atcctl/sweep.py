@@ -31,9 +31,10 @@ from atcctl.sim.run import on_sigint, run
 
 
 def run_point(
-    source: str, path: str, controller: str, point: Point, log: Path | None
+    source: str, path: str, controller: str, point: Point, log: Path | None, workers: int = 1
 ) -> PointResult:
-    """One grid point, in a worker process: its own scenario, its own run, its own log."""
+    """One grid point, in a worker process: its own scenario, its own run, its own log (and
+    ``workers`` processes of its own for its per-aircraft solves, atcctl.control.pool)."""
     report = check_source(source, path, point.overrides)
     if report.scenario is None:
         return PointResult(
@@ -42,12 +43,7 @@ def run_point(
     spec = derive_controller(report.scenario, controller)
     if spec is None:
         return PointResult(point, None, [f"no controller '{controller}' at this point"])
-    outcome = run(
-        report.scenario,
-        spec,
-        log,
-        overrides=point.overrides,
-    )
+    outcome = run(report.scenario, spec, log, overrides=point.overrides, workers=workers)
     doc = ResultDocument(spec.name, spec.derived_from, str(log) if log else None, outcome.metrics)
     return PointResult(point, doc, [])
 
@@ -77,7 +73,7 @@ def _merged(repeats: Sequence[PointResult]) -> PointResult:
     return replace(repeats[0], result=merge_repeats(docs))
 
 
-def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> None:
+def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None], workers: int) -> None:
     """One point in its own (forked) process: its result, or None when Ctrl-C came before its
     run started; a crash is the point's failure, not the sweep's."""
     # the parent's SIGINT handler and any wrapped standard streams (a progress bar's) stay there
@@ -85,7 +81,7 @@ def _child(conn: Connection, args: tuple[str, str, str, Point, Path | None]) -> 
     sys.stdout, sys.stderr = sys.__stdout__, sys.__stderr__
     result: PointResult | None
     try:
-        result = run_point(*args)
+        result = run_point(*args, workers=workers)
     except KeyboardInterrupt:
         result = None
     except Exception as e:
@@ -118,13 +114,16 @@ def _ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool
 
 
 def _run_each_in_its_own_process(
-    tasks: Sequence[_Task], jobs: int, progress: Callable[[int, int], None] | None
+    tasks: Sequence[_Task],
+    jobs: int,
+    progress: Callable[[int, int], None] | None,
+    workers: int = 1,
 ) -> tuple[list[tuple[_Task, PointResult]], bool]:
-    """Every task in a fresh process forked for it, ``jobs`` at once: each point starts from the
-    same state (no caches or allocations left by another point). A first Ctrl-C (which reaches
-    the running points too) starts nothing more; the running points stop at their next instant
-    and their results are kept. A second one ends the running points at once. Returns (the
-    tasks that ran with their results, interrupted)."""
+    """Every task in a fresh process forked for it, ``jobs`` at once, each with ``workers``
+    solver processes: each point starts from the same state (no caches or allocations left by
+    another point). A first Ctrl-C (which reaches the running points too) starts nothing more;
+    the running points stop at their next instant and their results are kept. A second one ends
+    the running points at once. Returns (the tasks that ran with their results, interrupted)."""
     # fork: a child starts from this process as it is, at once; where there is none, spawn
     forks = "fork" in multiprocessing.get_all_start_methods()
     context: Any = multiprocessing.get_context("fork" if forks else "spawn")
@@ -138,33 +137,40 @@ def _run_each_in_its_own_process(
             child.terminate()
 
     with _ctrl_c_counted(end_running) as pressed:
-        while running or (pending and not pressed()):
-            while pending and len(running) < jobs and not pressed():
-                task = pending.pop(0)
-                here, there = context.Pipe(duplex=False)
-                child = context.Process(target=_child, args=(there, task.args), daemon=True)
-                child.start()
-                there.close()
-                running[here] = (child, task)
-            for ready in wait(list(running)):
-                conn = cast(Connection, ready)
-                process, task = running.pop(conn)
-                try:
-                    result = cast(PointResult | None, conn.recv())
-                except EOFError:
+        try:
+            while running or (pending and not pressed()):
+                while pending and len(running) < jobs and not pressed():
+                    task = pending.pop(0)
+                    here, there = context.Pipe(duplex=False)
+                    # not daemonic, which would forbid a point its solver processes: the finally
+                    # below ends the points, as a daemonic process is ended when the sweep is
+                    child = context.Process(target=_child, args=(there, task.args, workers))
+                    child.start()
+                    there.close()
+                    running[here] = (child, task)
+                for ready in wait(list(running)):
+                    conn = cast(Connection, ready)
+                    process, task = running.pop(conn)
+                    try:
+                        result = cast(PointResult | None, conn.recv())
+                    except EOFError:
+                        process.join()
+                        result = PointResult(
+                            task.args[3],
+                            None,
+                            [f"the point's process ended without a result ({_ended(process)})"],
+                        )
+                    conn.close()
                     process.join()
-                    result = PointResult(
-                        task.args[3],
-                        None,
-                        [f"the point's process ended without a result ({_ended(process)})"],
-                    )
-                conn.close()
-                process.join()
-                done += 1
-                if result is not None:
-                    finished.append((task, result))
-                if progress is not None:
-                    progress(done, len(tasks))
+                    done += 1
+                    if result is not None:
+                        finished.append((task, result))
+                    if progress is not None:
+                        progress(done, len(tasks))
+        finally:  # an exception here: no point outlives the sweep
+            end_running()
+            for child, _ in running.values():
+                child.join()
         return finished, pressed()
 
 
@@ -177,13 +183,15 @@ def sweep(
     log_dir: Path | None,
     progress: Callable[[int, int], None] | None = None,
     repeat: int = 1,
+    workers: int = 1,
 ) -> SweepResult:
     """The grid's points and their SL-AC references, each in its own process, ``jobs`` at once:
     they run under the same load, so eq. 29 compares like with like. With ``repeat`` N, all of
     them N times, one round after another (so a change of load falls on every point alike), and
     each point's compute is the repeats' medians. Ctrl-C starts nothing more; the runs that are
     going stop at their next instant (their logs are finished) and the sweep returns what it
-    has, marked interrupted."""
+    has, marked interrupted. Each run has ``workers`` solver processes of its own (1: none;
+    the points already run ``jobs`` at once)."""
     points = grid(axes)
     stem = Path(path).stem
 
@@ -209,7 +217,7 @@ def sweep(
             _Task("point", (p.index, k), (source, path, controller, p, log_for(controller, p, k)))
             for p in points
         ]
-    finished, interrupted = _run_each_in_its_own_process(tasks, max(1, jobs), progress)
+    finished, interrupted = _run_each_in_its_own_process(tasks, max(1, jobs), progress, workers)
     point_runs: dict[int, list[tuple[int, PointResult]]] = {}
     reference_runs: dict[str, list[tuple[int, PointResult]]] = {}
     for task, r in finished:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import signal
 import subprocess
 import sys
@@ -416,3 +417,57 @@ def test_compare_repeat_must_be_positive(short_file: Path, tmp_path: Path) -> No
         "compare", str(short_file), "--controllers", "blc", "--out", str(tmp_path), "--repeat", "0"
     )
     assert result.exit_code == 2 and "--repeat must be at least 1" in result.output
+
+
+@pytest.mark.parametrize("n", ["0", "-1"])
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_workers_must_be_at_least_one(
+    short_file: Path, tmp_path: Path, command: str, n: str
+) -> None:
+    args: tuple[str, ...] = ("run", str(short_file), "--out", str(tmp_path / "x.mcap"))
+    if command == "compare":
+        args = ("compare", str(short_file), "--controllers", "blc", "--out", str(tmp_path))
+    result = invoke(*args, "--workers", n)
+    assert result.exit_code == 2, result.output
+    assert f"error: --workers must be at least 1, found {n}" in result.output
+    assert "Traceback" not in result.output and isinstance(result.exception, SystemExit)
+    assert not list(tmp_path.glob("*.mcap"))  # checked before anything ran
+
+
+def test_run_with_workers_prints_what_one_process_does(short_file: Path, tmp_path: Path) -> None:
+    """``--workers 2`` is accepted, and the results are those of ``--workers 1`` but for the
+    measured times; its solver processes end with the run."""
+    docs = []
+    for n in ("1", "2"):
+        result = invoke(
+            "run", str(short_file), "--out", str(tmp_path / f"{n}.mcap"), "--json", "--workers", n
+        )
+        assert result.exit_code == 0, result.output
+        assert not multiprocessing.active_children()
+        (doc,) = json.loads(result.stdout)["results"]
+        del doc["log"], doc["compute"]
+        docs.append(doc)
+    assert docs[0] == docs[1]
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "sweep"])
+def test_help_names_the_workers_option(command: str) -> None:
+    result = invoke(command, "--help")
+    assert result.exit_code == 0
+    assert "--workers" in result.output
+
+
+def test_a_lost_solver_process_is_an_error_not_a_traceback(
+    short_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from atcctl.control import pool
+    from tests.sim.test_run import _lost
+
+    monkeypatch.setattr(pool, "solve", _lost)
+    log = tmp_path / "lost.mcap"
+    result = invoke("run", str(short_file), "--out", str(log), "--workers", "2")
+    assert result.exit_code == 1, result.output
+    text = " ".join(result.output.split())
+    assert "error: a solver process ended in the middle of a solve" in text
+    assert "the log keeps what ran" in text and "Traceback" not in text
+    assert read_log(log).complete

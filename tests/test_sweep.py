@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 from pathlib import Path
 
@@ -207,6 +208,10 @@ def test_sweep_usage_errors(tmp_path: Path) -> None:
     assert repeated.exit_code == 2 and "repeats a value" in repeated.output
     jobs = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "-j", "0"])
     assert jobs.exit_code == 2 and "--jobs must be at least 1" in jobs.output
+    workers = runner.invoke(
+        app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60", "--workers", "0"]
+    )
+    assert workers.exit_code == 2 and "--workers must be at least 1, found 0" in workers.output
 
 
 def test_sweep_output_directories_are_checked_before_anything_runs(tmp_path: Path) -> None:
@@ -233,7 +238,7 @@ def test_each_point_runs_in_a_fresh_process_and_a_crash_is_that_points_failure(
     import atcctl.sweep as sweep_module
 
     def fake_run_point(
-        source: str, path: str, controller: str, point: Point, log: Path | None
+        source: str, path: str, controller: str, point: Point, log: Path | None, workers: int
     ) -> PointResult:
         if point.settings == (("rough.period", "90"),) and controller == "blc":
             raise RuntimeError("solver exploded")
@@ -260,7 +265,7 @@ def test_a_point_whose_process_is_killed_fails_alone_and_says_how(
     import atcctl.sweep as sweep_module
 
     def fake_run_point(
-        source: str, path: str, controller: str, point: Point, log: Path | None
+        source: str, path: str, controller: str, point: Point, log: Path | None, workers: int
     ) -> PointResult:
         if point.settings == (("rough.period", "90"),) and controller == "blc":
             os.kill(os.getpid(), signal.SIGKILL)
@@ -319,3 +324,27 @@ def test_sweep_cli_repeat(tmp_path: Path) -> None:
     assert [ref["repeats"] for ref in doc["references"]] == [2]
     bad = runner.invoke(app, [*args, "--repeat", "0"])
     assert bad.exit_code == 2 and "--repeat must be at least 1" in bad.output
+
+
+def test_a_sweep_point_may_have_solver_processes(tmp_path: Path) -> None:
+    """``--workers 2``: each point's run has its own solver processes (the point's process is
+    not daemonic, which would forbid them) and flies as with one."""
+    from tests.test_cli_run import SHORT_BLC_ONLY
+
+    axes = [parse_axis("detailed.horizon=6")]
+    for n in ("1", "2"):
+        (tmp_path / n).mkdir()
+    one, two = (
+        sweep(SHORT_BLC_ONLY, "short.atc", "blc", axes, 1, tmp_path / n, workers=int(n))
+        for n in ("1", "2")
+    )
+    assert not two.interrupted and all(r.result is not None for r in two.points)
+    assert not multiprocessing.active_children()
+    for a, b in zip(one.points, two.points, strict=True):
+        assert a.result is not None and b.result is not None
+        assert a.result.metrics.aircraft == b.result.metrics.aircraft
+        assert a.result.metrics.min_separation_m == b.result.metrics.min_separation_m
+    for name in ("short.sweep.blc.000.mcap", "short.sweep.sl-ac.000.mcap"):
+        a_log, b_log = read_log(tmp_path / "1" / name), read_log(tmp_path / "2" / name)
+        assert a_log.plans == b_log.plans
+        np.testing.assert_array_equal(a_log.states, b_log.states)
