@@ -1,10 +1,13 @@
 """The controllers: single-level (one layer) and bi-level (thesis Algorithm 1).
 
-A controller turns plant observations into held inputs. It knows nothing of the scheduler or the
-log: it offers its events (period, priority, callback) and each callback returns what it did
-(solve records, plans, setpoints) for the runner to log. docs/control.md ("Controllers") says
-what each does. A period's per-aircraft problems may be solved on worker processes
-(atcctl.control.pool); the warm starts stay here, so the results are the same either way.
+A controller turns plant observations into plans. It knows nothing of the scheduler or the log:
+it offers its events (period, priority, callback) and each callback returns what it did (solve
+records, plans, setpoints) for the runner to log. The runner also decides when each plan takes
+effect (at once, or after its layer's delay: atcctl/sim/delivery.py): the plant then flies a
+single-level or local plan, and a bi-level controller adopts a global one
+(:meth:`BiLevelController.adopt`). docs/control.md ("Controllers") says what each does. A
+period's per-aircraft problems may be solved on worker processes (atcctl.control.pool); the warm
+starts stay here, so the results are the same either way.
 """
 
 from __future__ import annotations
@@ -37,15 +40,14 @@ Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether t
 
 
 class PlantView(Protocol):
-    """What a controller may see of the plant: the measured states, who is still flying, and
-    where to hold inputs."""
+    """What a controller may see of the plant: the measured states, the inputs held now, and
+    who is still flying. It holds no inputs itself: its plans reach the plant through the
+    runner, when they take effect."""
 
     states: Array
     inputs: Array
 
     def active_indices(self) -> NDArray[np.int64]: ...
-
-    def hold(self, index: int, inputs: Array) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -211,37 +213,29 @@ class LayerSolver:
         return result, result.inputs, False
 
 
-def _solve_and_hold(
+def _solve_groups(
     solver: LayerSolver,
     t_ms: int,
     groups: Sequence[Sequence[int]],
     ocps: Sequence[Ocp],
-    plant: PlantView,
     pool: SolvePool,
 ) -> list[Record]:
-    """Solve the groups, hold each aircraft's first input on the plant, and say what was done.
-    The problems are all built before any input is held: a group's problem reads only its own
-    aircraft's states and held inputs, so this is what solving and holding group by group
-    gives."""
+    """Solve the groups (on ``pool``'s processes, atcctl.control.pool), and say what was done:
+    each group's solve and its plan to fly, group after group. A group's problem reads only its
+    own aircraft's states and held inputs, and no plan takes effect before the callback has
+    returned (the runner delivers them), so this is what solving group by group gives."""
     records: list[Record] = []
     solved = solver.solve_groups(t_ms, groups, ocps, pool)
     for group, ocp, outcome in zip(groups, ocps, solved, strict=True):
-        records += _hold(solver, t_ms, group, ocp, outcome, plant)
+        records += _group_records(solver, t_ms, group, ocp, outcome)
     return records
 
 
-def _hold(
-    solver: LayerSolver,
-    t_ms: int,
-    group: Sequence[int],
-    ocp: Ocp,
-    outcome: Solved,
-    plant: PlantView,
+def _group_records(
+    solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp, outcome: Solved
 ) -> list[Record]:
-    """Hold each aircraft's first input of one group's plan, and say what was done."""
+    """One group's solve and the plan to fly."""
     result, plan, failed = outcome
-    for row, i in enumerate(group):
-        plant.hold(i, plan[row, 0])
     layer = solver.layer
     states = ocp.rollout(plan) if failed else result.states
     return [
@@ -274,7 +268,7 @@ class SingleLevelController:
             self.solver.ocp(plant.states[g].copy(), _u_prev(plant, g), self.destinations[g])
             for g in groups
         ]
-        return _solve_and_hold(self.solver, t_ms, groups, ocps, plant, self.pool)
+        return _solve_groups(self.solver, t_ms, groups, ocps, self.pool)
 
 
 @dataclass
@@ -324,15 +318,19 @@ class BiLevelController:
         x0 = np.stack([self._global_start(t_ms, i, plant) for i in group])
         ocp = self.global_solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
         result, plan, failed = self.global_solver.solve(t_ms, group, ocp)
-        times, positions = self._rollout_setpoints(t_ms, x0, plan)
         states = ocp.rollout(plan)
-        for row, i in enumerate(group):
-            self.setpoints[i] = _Setpoints(times, positions[row])
-            self.predicted[i] = (t_ms + layer.period_ms, states[row, 1])
         return [
             SolveRecord(t_ms, layer.name, layer.role, tuple(group), result, failed),
             PlanRecord(t_ms, layer.name, layer.role, tuple(group), states, plan, layer.period_ms),
         ]
+
+    def adopt(self, plan: PlanRecord) -> None:
+        """A global plan takes effect: its setpoints, rolled out from the state it was computed
+        from, and its prediction for the next global solve are the ones in force."""
+        times, positions = self._rollout_setpoints(plan.t_ms, plan.states[:, 0], plan.inputs)
+        for row, i in enumerate(plan.aircraft):
+            self.setpoints[i] = _Setpoints(times, positions[row])
+            self.predicted[i] = (plan.t_ms + plan.period_ms, plan.states[row, 1])
 
     def _rollout_setpoints(
         self, t_ms: int, x0: Array, plan: Array
@@ -387,7 +385,7 @@ class BiLevelController:
                     self._constraints(t_ms, group),
                 )
             )
-        return _solve_and_hold(self.local_solver, t_ms, groups, ocps, plant, self.pool)
+        return _solve_groups(self.local_solver, t_ms, groups, ocps, self.pool)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's

@@ -16,14 +16,17 @@ hard problem: the result carries the status.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
-from atcctl.control.ocp import STATE_SCALE, Array, Ocp, QpBuilder
+from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
+from atcctl.control.ocp.sparsity import conflict_clusters, near_pairs
 from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
@@ -33,6 +36,10 @@ MIN_STEP = 1.0 / 1024
 WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
+LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
+KKT_FALLING = 0.6  # a KKT residual falling by this factor per iteration is converging
+SCREEN_PASSES = 4  # solves with screened pair rows before one with every row within reach
+CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
 
 class SqpStatus(StrEnum):
@@ -125,46 +132,181 @@ def solve(
     options: SqpOptions | None = None,
     costates: Array | None = None,
 ) -> SqpResult:
-    """Solve from ``guess`` (default: straight flight). When that ends infeasible — the SQP is
+    """Solve from ``guess`` (default: straight flight).
+
+    The aircraft that no pair row joins (sparsity.conflict_clusters: pairs that the start
+    plan does not bring within δ + 30 km) are independent problems, each solved alone: the
+    cost is a sum over the aircraft and only separation couples them. When the plans found
+    bring two clusters' aircraft into conflict, those clusters are solved again together,
+    from the plans found, until no conflict is left between clusters."""
+    opts = options or SqpOptions()
+    start = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    groups = conflict_clusters(ocp, [ocp.rollout(start)])
+    if len(groups) == 1:
+        return _solve_joint(ocp, guess, opts, costates)
+    solved: dict[tuple[int, ...], SqpResult] = {}
+    parts: list[SqpResult] = []
+    inputs, lam = start, costates
+    while True:
+        for group in groups:
+            if tuple(group) not in solved:
+                sub_lam = None if lam is None else lam[group]
+                result = _solve_joint(ocp.subset(group), inputs[group], opts, sub_lam)
+                solved[tuple(group)] = result
+                parts.append(result)
+        merged = _merged(ocp, [(g, solved[tuple(g)]) for g in groups], parts)
+        joined = _joined_clusters(ocp, groups, merged.states)
+        if joined is None:
+            return merged
+        groups, inputs, lam = joined, merged.inputs, merged.costates
+
+
+# the status of a solve made of several: the worst of its parts'
+_WORST_FIRST = (
+    SqpStatus.FAILED,
+    SqpStatus.MAX_ITERATIONS,
+    SqpStatus.STALLED,
+    SqpStatus.RTI,
+    SqpStatus.SOLVED,
+)
+
+
+def _merged(
+    ocp: Ocp, results: Sequence[tuple[IntArray, SqpResult]], parts: Sequence[SqpResult]
+) -> SqpResult:
+    """One result from the clusters' ``results`` (each with its aircraft), with the time and
+    QPs of all ``parts`` (every cluster solve, also those superseded by a joint one)."""
+    n, big_n = ocp.n_aircraft, ocp.horizon
+    inputs, states, costates = (
+        np.zeros((n, big_n, 2)),
+        np.zeros((n, big_n + 1, 4)),
+        np.zeros((n, big_n, 4)),
+    )
+    for group, r in results:
+        inputs[group], states[group], costates[group] = r.inputs, r.states, r.costates
+    status = min((r.status for _, r in results), key=_WORST_FIRST.index)
+    return _summed(
+        SqpResult(
+            status=status,
+            inputs=inputs,
+            states=states,
+            objective=ocp.cost(inputs, states),
+            violation=ocp.violation(states),
+            kkt=max(r.kkt for _, r in results),
+            iterations=0,
+            build_time=0.0,
+            solve_time=0.0,
+            total_time=0.0,
+            build_cpu_time=0.0,
+            solve_cpu_time=0.0,
+            total_cpu_time=0.0,
+            elastic=any(r.elastic for _, r in results),
+            backend=results[0][1].backend,
+            costates=costates,
+        ),
+        parts,
+    )
+
+
+def _joined_clusters(ocp: Ocp, groups: Sequence[IntArray], states: Array) -> list[IntArray] | None:
+    """The clusters with every two whose aircraft ``states`` bring into conflict joined (in the
+    order of their first aircraft), or None when there is no such pair."""
+    assert ocp.separation_m is not None
+    label = np.zeros(ocp.n_aircraft, dtype=np.int64)
+    for k, group in enumerate(groups):
+        label[group] = k
+    i, j = np.triu_indices(ocp.n_aircraft, 1)
+    violated = ocp.violation_terms(states)["separation"].max(axis=1) > FEASIBLE_M
+    across = violated & (label[i] != label[j])
+    if not across.any():
+        return None
+    graph = sp.csr_matrix(
+        (np.ones(int(across.sum())), (label[i[across]], label[j[across]])),
+        shape=(len(groups), len(groups)),
+    )
+    _, component = connected_components(graph, directed=False)
+    joined = [
+        np.sort(np.concatenate([g for g, c in zip(groups, component, strict=True) if c == k]))
+        for k in np.unique(component)
+    ]
+    return sorted(joined, key=lambda g: int(g[0]))
+
+
+def _solve_joint(
+    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+) -> SqpResult:
+    """Solve all the aircraft together from ``guess``. When that ends infeasible — the SQP is
     a local method, and a plan through a 2 km gap cannot become a plan around an area by small
     steps — it is tried again from a few deterministic alternatives (each conflicting aircraft
     turning hard right, then hard left, at first), and the best plan is returned."""
-    opts = options or SqpOptions()
-    first = _solve_once(ocp, guess, opts, costates)
+    first = _solve_screened(ocp, guess, opts, costates)
     if first.violation <= FEASIBLE_M or opts.mode is SqpMode.RTI or opts.restarts == 0:
         return first
-    best = first
-    total = first.total_time
-    build, solve_t, iterations = first.build_time, first.solve_time, first.iterations
-    total_cpu, build_cpu, solve_cpu = (
-        first.total_cpu_time,
-        first.build_cpu_time,
-        first.solve_cpu_time,
-    )
+    best, tried = first, [first]
     for alternative in _alternatives(ocp, first)[: opts.restarts]:
-        trial = _solve_once(ocp, alternative, opts, None)
-        total += trial.total_time
-        build += trial.build_time
-        solve_t += trial.solve_time
-        total_cpu += trial.total_cpu_time
-        build_cpu += trial.build_cpu_time
-        solve_cpu += trial.solve_cpu_time
-        iterations += trial.iterations
+        trial = _solve_screened(ocp, alternative, opts, None)
+        tried.append(trial)
         if (trial.violation, trial.objective) < (best.violation, best.objective):
             best = trial
         if best.violation <= FEASIBLE_M:
             break
+    return replace(_summed(best, tried), elastic=True)
+
+
+def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
+    """``result`` with the time and the QPs of all ``parts`` (the solves it was chosen from)."""
     return replace(
-        best,
-        total_time=total,
-        build_time=build,
-        solve_time=solve_t,
-        total_cpu_time=total_cpu,
-        build_cpu_time=build_cpu,
-        solve_cpu_time=solve_cpu,
-        iterations=iterations,
-        elastic=True,
+        result,
+        total_time=sum(p.total_time for p in parts),
+        build_time=sum(p.build_time for p in parts),
+        solve_time=sum(p.solve_time for p in parts),
+        total_cpu_time=sum(p.total_cpu_time for p in parts),
+        build_cpu_time=sum(p.build_cpu_time for p in parts),
+        solve_cpu_time=sum(p.solve_cpu_time for p in parts),
+        iterations=sum(p.iterations for p in parts),
+        elastic=any(p.elastic for p in parts),
     )
+
+
+def _solve_screened(
+    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+) -> SqpResult:
+    """One solve whose QPs have pair rows only where the start plan brings the pair near
+    (sparsity.prune): with many aircraft most pairs within reach never come near, and their
+    rows filled the QP's factorization. When the plan found violates the separation of a pair
+    at a step that had no row, the solve goes on from that plan with those rows added (the
+    plans screened by accumulate, so it ends)."""
+    start = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    near = [ocp.rollout(start)]
+    parts: list[SqpResult] = []
+    while True:
+        # after SCREEN_PASSES, every row within reach (a guard: each pass covers the pairs its
+        # plan violates, so they cannot come back uncovered)
+        screen = near if len(near) <= SCREEN_PASSES else []
+        result = _solve_once(ocp, start, opts, costates, screen)
+        parts.append(result)
+        if (
+            opts.mode is SqpMode.RTI
+            or not screen
+            or not _unscreened_conflicts(ocp, near, result.states)
+        ):
+            break
+        near.append(result.states)
+        start, costates = result.inputs, result.costates
+    if len(parts) == 1:
+        return result
+    return _summed(result, parts)
+
+
+def _unscreened_conflicts(ocp: Ocp, near: Sequence[Array], states: Array) -> bool:
+    """Whether ``states`` violate the separation of a pair at a step that the plans in ``near``
+    gave no row."""
+    if ocp.separation_m is None or ocp.n_aircraft < 2:
+        return False
+    violated = ocp.violation_terms(states)["separation"] > FEASIBLE_M  # (pairs, N)
+    if not violated.any():
+        return False
+    return bool(np.any(violated & ~near_pairs(ocp, near)))
 
 
 def _alternatives(ocp: Ocp, result: SqpResult) -> list[Array]:
@@ -196,7 +338,11 @@ def _alternatives(ocp: Ocp, result: SqpResult) -> list[Array]:
 
 
 def _solve_once(
-    ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
+    ocp: Ocp,
+    guess: Array | None,
+    opts: SqpOptions,
+    costates: Array | None,
+    near: Sequence[Array] = (),
 ) -> SqpResult:
     start = time.perf_counter()
     start_cpu = time.thread_time()
@@ -208,7 +354,7 @@ def _solve_once(
         if costates is not None and costates.shape == shape
         else (ocp.adjoint_costates(inputs, states))
     )
-    builder = QpBuilder(ocp)
+    builder = QpBuilder(ocp, near)
     obj = ocp.objective_scale
     rho = 1.0  # merit penalty, raised to exceed the inequality multipliers
     elastic = False
@@ -225,28 +371,53 @@ def _solve_once(
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
-    while iterations < limit:
+    def qp_at(penalty: float | None, z: Array | None) -> tuple[Qp, QpResult]:
+        nonlocal build_time, build_cpu, solve_time, solve_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
-        in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
-        qp = builder.build(inputs, states, lam, ELASTIC_PENALTY if in_elastic else None)
+        qp = builder.build(inputs, states, lam, penalty, z)
         build_time += time.perf_counter() - t0
         build_cpu += time.thread_time() - c0
         res = solve_qp(qp, opts.qp, opts.fallback)
         solve_time += res.solve_time
         solve_cpu += res.solve_cpu_time
+        return qp, res
+
+    multipliers: Array | None = None  # the last QP's inequality multipliers
+    # The circles' curvature (QpBuilder._circle_curvature) is for the local phase: after a full
+    # step to a feasible plan with a KKT residual below ``local_kkt``, and after every curved
+    # step taken. Far from a solution its multipliers are large and its Hessian indefinite, and
+    # the steps it gives run to the input bounds. A curved QP that fails, whose step the model
+    # curves down along or that is CURVED_STEP_RATIO times the last step taken, is replaced by
+    # the convex QP; one whose step the line search rejects costs its iteration. Either way the
+    # local phase starts again only at half the KKT residual it failed at.
+    local_phase = False
+    local_kkt = LOCAL_KKT
+    previous_kkt = np.inf
+    last_step = np.inf
+    while iterations < limit:
+        in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
+        penalty = ELASTIC_PENALTY if in_elastic else None
+        curved = local_phase
+        qp, res = qp_at(penalty, multipliers if curved else None)
+        if curved and (
+            not res.found
+            or float(res.x @ (qp.P @ res.x)) < 0.0
+            or np.abs(builder.step_inputs(res.x)).max() > CURVED_STEP_RATIO * last_step
+        ):
+            # a backend that cannot take the indefinite Hessian, or a step along which the
+            # model curves down or that is far longer than the last (it is not near a
+            # minimum): the convex QP
+            curved = False
+            local_kkt = 0.5 * kkt  # the last iterate's: try again only closer
+            qp, res = qp_at(penalty, None)
         if not res.found and not in_elastic:
             elastic = True
-            t0, c0 = time.perf_counter(), time.thread_time()
-            qp = builder.build(inputs, states, lam, ELASTIC_PENALTY)
-            build_time += time.perf_counter() - t0
-            build_cpu += time.thread_time() - c0
-            res = solve_qp(qp, opts.qp, opts.fallback)
-            solve_time += res.solve_time
-            solve_cpu += res.solve_cpu_time
+            qp, res = qp_at(ELASTIC_PENALTY, None)
         iterations += 1
         if not res.found:
             status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
             break
+        multipliers = res.z
         backend = res.backend
         lam = -res.y.reshape(shape) / STATE_SCALE
         kkt = _kkt_residual(qp, res, builder.reference_point(inputs))
@@ -288,6 +459,17 @@ def _solve_once(
                 accepted = True
                 break
             t *= 0.5
+        if curved and not accepted:
+            local_kkt = 0.5 * kkt
+            local_phase = False
+            continue
+        local_phase = (curved and accepted) or (
+            accepted
+            and t == 1.0
+            and watchdog is None
+            and kkt <= local_kkt
+            and ocp.violation(trial_states) <= FEASIBLE_M
+        )
         if watchdog is not None:
             saved_inputs, saved_states, left = watchdog
             if accepted and phi < merit(saved_inputs, saved_states):
@@ -311,12 +493,23 @@ def _solve_once(
             trial_states = ocp.rollout(trial)
             phi = merit(trial, trial_states)
         decrease = phi0 - phi
+        last_step = t * float(np.abs(du).max()) if accepted else last_step
         inputs, states = trial, trial_states
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
-        stagnated = watchdog is None and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
+        # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step
+        # near the solution) or while the KKT residual still falls fast: the merit function is
+        # a sum over the aircraft, and with fifty its last decreases are below any threshold
+        # relative to it.
+        converging = (curved and t == 1.0) or kkt <= KKT_FALLING * previous_kkt
+        previous_kkt = kkt
+        stagnated = (
+            watchdog is None
+            and not converging
+            and decrease <= 1e-3 * opts.tolerance * (1.0 + abs(phi0))
+        )
 
     if status is not SqpStatus.FAILED:
         inputs, states = _polish(ocp, inputs, states, merit)

@@ -3,6 +3,7 @@ processes (``workers``) that change nothing but the measured times."""
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
@@ -271,12 +272,20 @@ def test_a_solve_in_elastic_mode_is_an_event_in_the_log(tmp_path: Path) -> None:
     assert events[0].data["layer"] == "sl" and events[0].data["aircraft"] == ["A", "B"]
 
 
-def four_aircraft(minutes: int) -> Scenario:
+def four_aircraft(minutes: int, delay: str | None = None) -> Scenario:
     """scenario6_four_aircraft.atc, cut short: four aircraft whose local layers (and SL-DC's)
-    have separation off, so each period's local solves are four problems."""
-    return shortened(
-        "scenario6_four_aircraft.atc", "duration    45 min", f"duration    {minutes} min"
-    )
+    have separation off, so each period's local solves are four problems. ``delay``: every
+    layer's (docs/control.md, "Compute delay")."""
+    source = (EXAMPLES / "scenario6_four_aircraft.atc").read_text()
+    source = source.replace("duration    45 min", f"duration    {minutes} min", 1)
+    if delay is not None:
+        rough = "    separation  on\n}"
+        assert rough in source
+        source = source.replace(rough, f"    separation  on\n    delay       {delay}\n}}", 1)
+    scenario = compile_scenario(source, "scenario6_four_aircraft.atc")
+    if delay is not None:
+        assert all(not layer.delay.off for layer in scenario.layers)
+    return scenario
 
 
 @dataclass
@@ -302,24 +311,25 @@ def batches(monkeypatch: pytest.MonkeyPatch) -> Batches:
     return seen
 
 
-def recorded(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
-    """Every record the controller hands the runner, in order, as it hands them."""
-    records: list[Any] = []
+def recorded(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, int | None]]:
+    """Every record the controller hands the runner, in order, as it hands them, with the delay
+    after which the runner has a plan take effect (0 for the other records)."""
+    records: list[tuple[Any, int | None]] = []
     real = run_module._Recorder.record
 
-    def record(self: Any, rec: Any) -> None:
-        records.append(rec)
-        real(self, rec)
+    def record(self: Any, rec: Any, delay_ms: int | None = 0) -> None:
+        records.append((rec, delay_ms))
+        real(self, rec, delay_ms)
 
     monkeypatch.setattr(run_module._Recorder, "record", record)
     return records
 
 
-def assert_same_records(a: list[Any], b: list[Any]) -> None:
-    """The same plans, setpoints and solves, arrays to the last bit; the solves' measured times
-    aside."""
-    assert [type(r) for r in a] == [type(r) for r in b]
-    for x, y in zip(a, b, strict=True):
+def assert_same_records(a: list[tuple[Any, int | None]], b: list[tuple[Any, int | None]]) -> None:
+    """The same plans (taking effect after the same delays), setpoints and solves, arrays to the
+    last bit; the solves' measured times aside."""
+    assert [(type(r), delay) for r, delay in a] == [(type(r), delay) for r, delay in b]
+    for (x, _), (y, _) in zip(a, b, strict=True):
         assert (x.t_ms, x.aircraft) == (y.t_ms, y.aircraft)
         if isinstance(x, PlanRecord):
             assert np.array_equal(x.states, y.states) and np.array_equal(x.inputs, y.inputs)
@@ -341,11 +351,14 @@ def assert_same_records(a: list[Any], b: list[Any]) -> None:
             )
 
 
+@pytest.mark.parametrize("delay", [None, "7 s"])
 @pytest.mark.parametrize("name", ["blc", "sl-dc"])
 def test_solver_processes_fly_and_log_the_bits_of_one_process(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, name: str
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, name: str, delay: str | None
 ) -> None:
-    scenario = four_aircraft(minutes=15)
+    """Also with a fixed delay (7 s: off the 5 s plant steps, so each plan is a plant sample of
+    its own), whose plans take effect in the runner after the whole batch is back."""
+    scenario = four_aircraft(minutes=15, delay=delay)
     spec = controller(scenario, name)
     records = recorded(monkeypatch)
     serial = run(scenario, spec, tmp_path / "serial.mcap", workers=1)
@@ -359,6 +372,8 @@ def test_solver_processes_fly_and_log_the_bits_of_one_process(
 
     assert_same_path(serial, parallel)
     assert_same_records(serial_records, records)
+    delays = {d for r, d in records if isinstance(r, PlanRecord)}
+    assert delays == ({0} if delay is None else {7000})
     assert without_timing(serial.solves) == without_timing(parallel.solves)
     assert without_compute_times(serial.metrics) == without_compute_times(parallel.metrics)
     a, b = read_log(tmp_path / "serial.mcap"), read_log(tmp_path / "parallel.mcap")
@@ -366,6 +381,28 @@ def test_solver_processes_fly_and_log_the_bits_of_one_process(
     assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
     assert np.array_equal(a.states, b.states, equal_nan=True)
     assert without_timing(a.solves) == without_timing(b.solves)
+
+
+def test_with_a_measured_delay_each_plan_waits_for_its_own_solve_s_cpu_time_in_its_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches
+) -> None:
+    """`delay measured` with solver processes: each aircraft's local plan is delayed by the CPU
+    time of its own solve (measured in the worker that ran it), not by the batch's."""
+    scenario = four_aircraft(minutes=6, delay="measured")
+    records = recorded(monkeypatch)
+    run(scenario, controller(scenario, "blc"), tmp_path / "measured.mcap", workers=2)
+    assert max(batches.sizes) == 4 and len(batches.processes) == 2
+    solves = {
+        (r.t_ms, r.layer, r.aircraft): r.result.total_cpu_time
+        for r, _ in records
+        if isinstance(r, SolveRecord)
+    }
+    plans = [(r, d) for r, d in records if isinstance(r, PlanRecord)]
+    local = [(r, d) for r, d in plans if r.layer == "detailed"]
+    assert len({r.aircraft for r, _ in local}) == 4
+    for plan, delay in plans:
+        cpu_s = solves[(plan.t_ms, plan.layer, plan.aircraft)]
+        assert delay == math.ceil(cpu_s * 1000.0) > 0  # none is late: the periods are 30 s on
 
 
 def test_a_ctrl_c_while_the_workers_solve_ends_the_run_and_its_pool(

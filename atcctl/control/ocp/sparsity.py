@@ -8,10 +8,13 @@ only sums new values into place.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.ocp.problem import Ocp
 from atcctl.control.ocp.scales import Array, IntArray
@@ -30,9 +33,16 @@ class Rows:
     s_step: IntArray
 
 
-def prune(ocp: Ocp) -> Rows:
+SCREEN_MARGIN_M = 10_000.0  # pairs farther apart than δ + this on the plans screened by get no row
+
+
+def prune(ocp: Ocp, near: Sequence[Array] = ()) -> Rows:
     """The rows that can be active: every aircraft moves at most at max(v_0, v_max), so a circle
-    (or a pair) whose gap exceeds the distance it can close by step k gets no row at k."""
+    (or a pair) whose gap exceeds the distance it can close by step k gets no row at k.
+
+    With ``near`` (rolled-out plans, each (n, N+1, 4)), a pair row at step k is kept only where
+    some of those plans bring the pair within δ + SCREEN_MARGIN_M at k: the SQP screens by its
+    start plan, and solves again with the rows its plan then violates (sqp.py)."""
     n, big_n, h = ocp.n_aircraft, ocp.horizon, ocp.period_s
     reach_speed = np.maximum(ocp.x0[:, 2], ocp.v_max)  # (n,)
     t = h * np.arange(1, big_n + 1)  # time of state k
@@ -48,13 +58,46 @@ def prune(ocp: Ocp) -> Rows:
         i, j = np.triu_indices(n, 1)
         gap = np.linalg.norm(ocp.x0[i, :2] - ocp.x0[j, :2], axis=1) - ocp.separation_m
         reach = (reach_speed[i] + reach_speed[j])[:, None] * t[None, :]
-        pair, k = np.nonzero(gap[:, None] <= reach)
+        keep = gap[:, None] <= reach
+        if near:
+            keep &= near_pairs(ocp, near)
+        pair, k = np.nonzero(keep)
         s_i, s_j, s_step = (
             i[pair].astype(np.int64),
             j[pair].astype(np.int64),
             (k + 1).astype(np.int64),
         )
     return Rows(c_ac, c_step, c_area, s_i, s_j, s_step)
+
+
+def near_pairs(ocp: Ocp, near: Sequence[Array]) -> NDArray[np.bool_]:
+    """(pairs in np.triu_indices order, N): whether some plan in ``near`` brings the pair within
+    δ + SCREEN_MARGIN_M at state k (1..N), or with `closest_approach` on, in the interval before
+    it (Ocp.pair_distances: a pair that a plan violates is near in that plan)."""
+    assert ocp.separation_m is not None
+    n_pairs = ocp.n_aircraft * (ocp.n_aircraft - 1) // 2
+    close = np.zeros((n_pairs, ocp.horizon), dtype=bool)
+    for plan in near:
+        close |= ocp.pair_distances(plan) <= ocp.separation_m + SCREEN_MARGIN_M
+    return close
+
+
+def conflict_clusters(ocp: Ocp, near: Sequence[Array]) -> list[IntArray]:
+    """The aircraft in groups that no pair row joins (prune with ``near``): independent
+    problems, each its aircraft's indices in ascending order, the groups ordered by their
+    first aircraft. One group when the problem has no separation."""
+    n = ocp.n_aircraft
+    if ocp.separation_m is None or n < 2:
+        return [np.arange(n, dtype=np.int64)]
+    rows = prune(ocp, near)
+    graph = sp.csr_matrix(
+        (np.ones(rows.s_i.size), (rows.s_i, rows.s_j)), shape=(n, n), dtype=np.float64
+    )
+    count, label = connected_components(graph, directed=False)
+    # components are labelled in order of their lowest aircraft
+    order = np.argsort(label, kind="stable")
+    bounds = np.cumsum(np.bincount(label, minlength=count))[:-1]
+    return [group.astype(np.int64) for group in np.split(order, bounds)]
 
 
 def closest_approach_rows(ocp: Ocp, rows: Rows) -> IntArray:
