@@ -31,9 +31,10 @@ class OutputFormat(StrEnum):
 
 
 WORKERS_HELP = (
-    "Processes that solve each period's per-aircraft problems at once (a layer with separation "
-    "off has one per aircraft); 1 solves them in this process. The results are the same bit "
-    "for bit whatever N is, but for the measured times."
+    "Processes that solve each period's independent problems at once (a layer with separation "
+    "off has one per aircraft; one with separation on, one per conflict cluster); 1 solves "
+    "them in this process. The results are the same bit for bit whatever N is, but for the "
+    "measured times (and the delays they decide, with `delay measured`)."
 )
 
 

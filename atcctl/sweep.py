@@ -34,7 +34,7 @@ def run_point(
     source: str, path: str, controller: str, point: Point, log: Path | None, workers: int = 1
 ) -> PointResult:
     """One grid point, in a worker process: its own scenario, its own run, its own log (and
-    ``workers`` processes of its own for its per-aircraft solves, atcctl.control.pool)."""
+    ``workers`` processes of its own for its independent solves, atcctl.control.pool)."""
     report = check_source(source, path, point.overrides)
     if report.scenario is None:
         return PointResult(

@@ -6,7 +6,8 @@ records, plans, setpoints) for the runner to log. The runner also decides when e
 effect (at once, or after its layer's delay: atcctl/sim/delivery.py): the plant then flies a
 single-level or local plan, and a bi-level controller adopts a global one
 (:meth:`BiLevelController.adopt`). docs/control.md ("Controllers") says what each does. A
-period's per-aircraft problems may be solved on worker processes (atcctl.control.pool); the warm
+period's independent problems (per aircraft, or per conflict cluster) may be solved on worker
+processes (atcctl.control.pool); the warm
 starts stay here, so the results are the same either way.
 """
 
@@ -111,11 +112,12 @@ class _Memory:
 @dataclass
 class LayerSolver:
     """Solves one layer for groups of aircraft, warm-starting each aircraft from its own shifted
-    previous plan."""
+    previous plan; independent problems go to ``pool`` (atcctl.control.pool)."""
 
     layer: Layer
     scenario: Scenario
     memory: dict[int, _Memory] = field(default_factory=dict)
+    pool: SolvePool = field(default_factory=SolvePool)
 
     def __post_init__(self) -> None:
         self.centers, self.radii = forbidden_areas(self.scenario)
@@ -180,21 +182,26 @@ class LayerSolver:
 
     def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> Solved:
         """The SQP result, the plan to use (n, N, 2) and whether the solve failed (then the plan
-        is the shifted previous one, or straight flight when there is none)."""
+        is the shifted previous one, or straight flight when there is none). The problem's
+        conflict clusters (separation on) are solved on the pool's processes, when it has more
+        than one."""
         guess, lam = self._warm(group, t_ms)
-        return self._settle(t_ms, group, ocp, guess, solve(ocp, guess, self.options, lam))
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        result = solve(ocp, guess, self.options, lam, clusters)
+        return self._settle(t_ms, group, ocp, guess, result)
 
     def solve_groups(
-        self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp], pool: SolvePool
+        self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp]
     ) -> list[Solved]:
-        """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on ``pool``'s
-        processes when it has more than one and there is more than one group. The warm starts
-        are taken and kept here, so the results do not depend on which process solved what."""
-        if pool.serial or len(groups) < 2:
+        """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on the pool's
+        processes when it has more than one and there is more than one group (one group: its
+        conflict clusters are). The warm starts are taken and kept here, so the results do not
+        depend on which process solved what."""
+        if self.pool.serial or len(groups) < 2:
             return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
         starts = [self._warm(g, t_ms) for g in groups]
         jobs = [SolveJob(ocp, guess, lam) for ocp, (guess, lam) in zip(ocps, starts, strict=True)]
-        results = pool.solve_all(jobs, self.options)
+        results = self.pool.solve_all(jobs, self.options)
         return [
             self._settle(t_ms, g, ocp, guess, result)
             for g, ocp, (guess, _), result in zip(groups, ocps, starts, results, strict=True)
@@ -218,14 +225,13 @@ def _solve_groups(
     t_ms: int,
     groups: Sequence[Sequence[int]],
     ocps: Sequence[Ocp],
-    pool: SolvePool,
 ) -> list[Record]:
-    """Solve the groups (on ``pool``'s processes, atcctl.control.pool), and say what was done:
+    """Solve the groups (on the solver's pool, atcctl.control.pool), and say what was done:
     each group's solve and its plan to fly, group after group. A group's problem reads only its
     own aircraft's states and held inputs, and no plan takes effect before the callback has
     returned (the runner delivers them), so this is what solving group by group gives."""
     records: list[Record] = []
-    solved = solver.solve_groups(t_ms, groups, ocps, pool)
+    solved = solver.solve_groups(t_ms, groups, ocps)
     for group, ocp, outcome in zip(groups, ocps, solved, strict=True):
         records += _group_records(solver, t_ms, group, ocp, outcome)
     return records
@@ -252,10 +258,10 @@ def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
 class SingleLevelController:
     spec: SingleLevel
     scenario: Scenario
-    pool: SolvePool = field(default_factory=SolvePool)  # for the per-aircraft solves
+    pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.solver = LayerSolver(self.spec.layer, self.scenario)
+        self.solver = LayerSolver(self.spec.layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
@@ -268,7 +274,7 @@ class SingleLevelController:
             self.solver.ocp(plant.states[g].copy(), _u_prev(plant, g), self.destinations[g])
             for g in groups
         ]
-        return _solve_groups(self.solver, t_ms, groups, ocps, self.pool)
+        return _solve_groups(self.solver, t_ms, groups, ocps)
 
 
 @dataclass
@@ -287,11 +293,11 @@ class BiLevelController:
     scenario: Scenario
     setpoints: dict[int, _Setpoints] = field(default_factory=dict)
     predicted: dict[int, tuple[int, Array]] = field(default_factory=dict)  # t → next global x0
-    pool: SolvePool = field(default_factory=SolvePool)  # for the per-aircraft local solves
+    pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario)
-        self.local_solver = LayerSolver(self.spec.local_layer, self.scenario)
+        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario, pool=self.pool)
+        self.local_solver = LayerSolver(self.spec.local_layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
@@ -385,7 +391,7 @@ class BiLevelController:
                     self._constraints(t_ms, group),
                 )
             )
-        return _solve_groups(self.local_solver, t_ms, groups, ocps, self.pool)
+        return _solve_groups(self.local_solver, t_ms, groups, ocps)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
@@ -438,7 +444,7 @@ class BiLevelController:
 def build_controller(
     spec: Controller, scenario: Scenario, pool: SolvePool | None = None
 ) -> SingleLevelController | BiLevelController:
-    """The controller for ``spec``; its per-aircraft solves go to ``pool`` (default: solved in
+    """The controller for ``spec``; its independent solves go to ``pool`` (default: solved in
     this process)."""
     pool = pool if pool is not None else SolvePool()
     if isinstance(spec, SingleLevel):

@@ -5,9 +5,13 @@ solves one problem per aircraft each period, and none of them depends on another
 :class:`SolvePool` solves such a batch on worker processes. The SQP is a pure function of what
 it is given (the problem, the warm start, the options, the costates), so a worker returns the
 bits this process would have computed: the warm starts stay with the caller's ``LayerSolver``,
-and the results come back in the order of the batch, whichever worker finished first. With one
-worker, or a batch of one problem (separation on: all aircraft in one), nothing leaves this
-process.
+and the results come back in the order of the batch, whichever worker finished first.
+
+A layer with separation on is one problem for all its aircraft, solved in this process; but
+``sqp.solve`` splits it into independent conflict clusters, and each round of those is a batch
+too (:meth:`SolvePool.solve_clusters`, given to ``sqp.solve`` as its ``clusters``): the SQP puts
+the clusters' results together here, in their order. With one worker, or a batch of one problem,
+nothing leaves this process.
 
 The pool is made once per run and closed at its end; its processes start with the first batch
 that needs them. They start by ``fork`` where there is one (at once, from this process as it
@@ -24,7 +28,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -32,7 +36,11 @@ from multiprocessing.connection import wait
 from types import TracebackType
 
 from atcctl.control.ocp import Array, Ocp
-from atcctl.control.sqp import SqpOptions, SqpResult, solve
+from atcctl.control.sqp import ClusterJob, SqpOptions, SqpResult, solve, solve_cluster
+
+_Job = tuple[Ocp, Array | None, Array | None]  # a problem, its start plan and costates
+# sqp.solve, or sqp.solve_cluster: (problem, start plan, options, costates) → result
+_Solve = Callable[[Ocp, Array | None, SqpOptions, Array | None], SqpResult]
 
 
 def usable_cores() -> int:
@@ -92,14 +100,23 @@ class SolvePool:
         return self.workers == 1
 
     def solve_all(self, jobs: Sequence[SolveJob], options: SqpOptions) -> list[SqpResult]:
-        """Every job's result, in the jobs' order. An exception a solve raises (MemoryError,
-        say) is raised here, at the first job that raised it, as a solve in this process would
-        have; the jobs after it are cancelled where they have not started."""
+        """Every job's result (``sqp.solve``), in the jobs' order. An exception a solve raises
+        (MemoryError, say) is raised here, at the first job that raised it, as a solve in this
+        process would have; the jobs after it are cancelled where they have not started."""
+        return self._map(solve, [(j.ocp, j.guess, j.costates) for j in jobs], options)
+
+    def solve_clusters(self, jobs: Sequence[ClusterJob], options: SqpOptions) -> list[SqpResult]:
+        """The conflict clusters of one round of ``sqp.solve`` (its ``clusters``), each solved
+        by ``sqp.solve_cluster``, as :meth:`solve_all` solves its jobs."""
+        return self._map(solve_cluster, jobs, options)
+
+    def _map(self, function: _Solve, jobs: Sequence[_Job], options: SqpOptions) -> list[SqpResult]:
         if self.serial or len(jobs) < 2:
-            return [solve(job.ocp, job.guess, options, job.costates) for job in jobs]
+            return [function(ocp, guess, options, costates) for ocp, guess, costates in jobs]
         executor = self._started()
         futures: list[Future[SqpResult]] = [
-            executor.submit(solve, job.ocp, job.guess, options, job.costates) for job in jobs
+            executor.submit(function, ocp, guess, options, costates)
+            for ocp, guess, costates in jobs
         ]
         try:
             return [future.result() for future in futures]

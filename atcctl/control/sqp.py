@@ -126,34 +126,47 @@ def _kkt_residual(qp: Qp, res: QpResult, point: Array) -> float:
     return residual
 
 
+ClusterJob = tuple[Ocp, Array, Array | None]  # a cluster's problem, start plan and costates
+# solves each cluster of a batch (solve_cluster), independent of one another, in their order
+ClusterSolver = Callable[[Sequence[ClusterJob], SqpOptions], list[SqpResult]]
+
+
+def solve_clusters(jobs: Sequence[ClusterJob], options: SqpOptions) -> list[SqpResult]:
+    """Each of ``jobs`` solved by :func:`solve_cluster`, one after another, in this process."""
+    return [solve_cluster(ocp, guess, options, costates) for ocp, guess, costates in jobs]
+
+
 def solve(
     ocp: Ocp,
     guess: Array | None = None,
     options: SqpOptions | None = None,
     costates: Array | None = None,
+    clusters: ClusterSolver | None = None,
 ) -> SqpResult:
     """Solve from ``guess`` (default: straight flight).
 
     The aircraft that no pair row joins (sparsity.conflict_clusters: pairs that the start
-    plan does not bring within δ + 30 km) are independent problems, each solved alone: the
-    cost is a sum over the aircraft and only separation couples them. When the plans found
-    bring two clusters' aircraft into conflict, those clusters are solved again together,
-    from the plans found, until no conflict is left between clusters."""
+    plan does not bring within δ + SCREEN_MARGIN_M) are independent problems, each solved
+    alone: the cost is a sum over the aircraft and only separation couples them. When the plans
+    found bring two clusters' aircraft into conflict, those clusters are solved again together,
+    from the plans found, until no conflict is left between clusters. ``clusters`` solves each
+    round's clusters (default :func:`solve_clusters`; atcctl.control.pool's on its processes):
+    each is a pure function of its job, so where they are solved changes no bit."""
     opts = options or SqpOptions()
+    solve_all = clusters or solve_clusters
     start = ocp.clip(guess if guess is not None else initial_guess(ocp))
     groups = conflict_clusters(ocp, [ocp.rollout(start)])
     if len(groups) == 1:
-        return _solve_joint(ocp, guess, opts, costates)
+        return solve_cluster(ocp, guess, opts, costates)
     solved: dict[tuple[int, ...], SqpResult] = {}
     parts: list[SqpResult] = []
     inputs, lam = start, costates
     while True:
-        for group in groups:
-            if tuple(group) not in solved:
-                sub_lam = None if lam is None else lam[group]
-                result = _solve_joint(ocp.subset(group), inputs[group], opts, sub_lam)
-                solved[tuple(group)] = result
-                parts.append(result)
+        todo = [group for group in groups if tuple(group) not in solved]
+        jobs = [(ocp.subset(g), inputs[g], None if lam is None else lam[g]) for g in todo]
+        for group, result in zip(todo, solve_all(jobs, opts), strict=True):
+            solved[tuple(group)] = result
+            parts.append(result)
         merged = _merged(ocp, [(g, solved[tuple(g)]) for g in groups], parts)
         joined = _joined_clusters(ocp, groups, merged.states)
         if joined is None:
@@ -232,7 +245,7 @@ def _joined_clusters(ocp: Ocp, groups: Sequence[IntArray], states: Array) -> lis
     return sorted(joined, key=lambda g: int(g[0]))
 
 
-def _solve_joint(
+def solve_cluster(
     ocp: Ocp, guess: Array | None, opts: SqpOptions, costates: Array | None
 ) -> SqpResult:
     """Solve all the aircraft together from ``guess``. When that ends infeasible — the SQP is

@@ -266,7 +266,7 @@ def run(
 ) -> RunResult:
     """Run ``spec`` on ``scenario``; ``overrides`` (the settings a sweep gave outside the file)
     are recorded in the log so that `report` rebuilds the same scenario. ``workers`` processes
-    solve a period's per-aircraft problems (atcctl.control.pool; 1: all in this process): the
+    solve a period's independent problems (atcctl.control.pool; 1: all in this process): the
     run flies and logs the same either way, but for the measured times (and what they decide: a
     `delay measured` layer's delays)."""
     plant = Plant(scenario)

@@ -19,7 +19,7 @@ import pytest
 from atcctl.control import pool as pool_module
 from atcctl.control.pool import SolveJob, SolvePool, WorkerLost, usable_cores
 from atcctl.control.sqp import SqpOptions, SqpResult, solve
-from tests.control.conftest import EAST, KM, make_ocp
+from tests.control.conftest import EAST, KM, WEST, make_ocp
 
 TIMES = {f.name for f in fields(SqpResult) if f.name.endswith("_time")}
 OPTIONS = SqpOptions()
@@ -109,6 +109,33 @@ def test_workers_give_the_bits_of_a_solve_here_in_the_batch_s_order(start_method
     for a, b, c in zip(here, there, again[::-1], strict=True):
         assert_same_bits(a, b)
         assert_same_bits(a, c)
+
+
+def two_head_on_pairs(gap_km: float) -> Any:
+    """One problem with separation: two head-on pairs, the second ``gap_km`` north of the
+    first (as tests/control/test_sqp.py's)."""
+    x0 = [[0, 0, 200, EAST], [100 * KM, 0, 200, WEST]]
+    x0 += [[x, y + gap_km * KM, v, h] for x, y, v, h in x0]
+    targets = [[100 * KM, 0.0], [0.0, 0.0], [100 * KM, gap_km * KM], [0.0, gap_km * KM]]
+    return make_ocp(x0, targets, horizon=12, separation_m=9260.0)
+
+
+def test_one_problem_s_conflict_clusters_are_solved_on_the_workers_to_the_same_bits() -> None:
+    """sqp.solve's clusters, each round a batch: the two pairs far apart are two clusters, one
+    to each worker, and the result is the bits of the clusters solved here."""
+    ocp = two_head_on_pairs(200.0)
+    here = solve(ocp, None, OPTIONS)
+    sizes: list[int] = []
+    with SolvePool(2) as pool:
+
+        def clusters(jobs: Any, options: SqpOptions) -> list[SqpResult]:
+            sizes.append(len(jobs))
+            return pool.solve_clusters(jobs, options)
+
+        there = solve(ocp, None, OPTIONS, None, clusters)
+        assert len(multiprocessing.active_children()) == 2
+    assert sizes == [2] and here.ok and here.iterations > 2
+    assert_same_bits(here, there)
 
 
 def test_workers_keep_blas_single_threaded_and_leave_ctrl_c_to_the_parent() -> None:

@@ -299,15 +299,15 @@ class Batches:
 @pytest.fixture
 def batches(monkeypatch: pytest.MonkeyPatch) -> Batches:
     seen = Batches()
-    real = SolvePool.solve_all
+    real = SolvePool._map
 
-    def solve_all(self: SolvePool, jobs: Any, options: Any) -> Any:
-        out = real(self, jobs, options)
+    def batch(self: SolvePool, function: Any, jobs: Any, options: Any) -> Any:
+        out = real(self, function, jobs, options)
         seen.sizes.append(len(jobs))
         seen.processes += [p for p in multiprocessing.active_children() if p not in seen.processes]
         return out
 
-    monkeypatch.setattr(SolvePool, "solve_all", solve_all)
+    monkeypatch.setattr(SolvePool, "_map", batch)
     return seen
 
 
@@ -381,6 +381,55 @@ def test_solver_processes_fly_and_log_the_bits_of_one_process(
     assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
     assert np.array_equal(a.states, b.states, equal_nan=True)
     assert without_timing(a.solves) == without_timing(b.solves)
+
+
+def two_head_on_pairs(minutes: int, delay: str | None) -> Scenario:
+    """head_on.atc with a second head-on pair 200 km north, cut short: a layer with separation
+    on has two conflict clusters, one per pair (sqp.solve)."""
+    source = (EXAMPLES / "head_on.atc").read_text()
+    source = source.replace("duration    15 min", f"duration    {minutes} min", 1)
+    pair = "destination (0, 0) km }\n"
+    assert pair in source
+    north = (
+        "aircraft AC3 { position (0, 200) km    heading 90 deg   speed 200 m/s  "
+        "destination (140, 200) km }\n"
+        "aircraft AC4 { position (140, 200) km  heading -90 deg  speed 200 m/s  "
+        "destination (0, 200) km }\n"
+    )
+    source = source.replace(pair, pair + north, 1)
+    if delay is not None:
+        rough = "separation on                 # this layer enforces"
+        assert rough in source
+        source = source.replace(rough, f"delay {delay}\n    {rough}", 1)
+    return compile_scenario(source, "head_on.atc")
+
+
+@pytest.mark.parametrize("delay", [None, "3 s"])
+def test_the_conflict_clusters_of_a_coupled_layer_go_to_the_workers_with_the_same_bits(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, delay: str | None
+) -> None:
+    """blc-sep: both layers have separation on, one problem each for the four aircraft, and
+    each splits into the two pairs, solved on the two workers."""
+    scenario = two_head_on_pairs(minutes=4, delay=delay)
+    spec = controller(scenario, "blc-sep")
+    records = recorded(monkeypatch)
+    serial = run(scenario, spec, tmp_path / "serial.mcap", workers=1)
+    serial_records = records[:]
+    records.clear()
+    assert not batches.processes
+    parallel = run(scenario, spec, tmp_path / "parallel.mcap", workers=2)
+    assert 2 in batches.sizes and len(batches.processes) == 2
+    assert not multiprocessing.active_children()
+    assert_same_path(serial, parallel)
+    assert_same_records(serial_records, records)
+    plans = [r for r, _ in records if isinstance(r, PlanRecord)]
+    assert {r.aircraft for r in plans} == {(0, 1, 2, 3)}  # one plan per layer and period
+    assert {d for r, d in records if isinstance(r, PlanRecord)} == (
+        {0} if delay is None else {3000}
+    )
+    assert without_timing(serial.solves) == without_timing(parallel.solves)
+    a, b = read_log(tmp_path / "serial.mcap"), read_log(tmp_path / "parallel.mcap")
+    assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
 
 
 def test_with_a_measured_delay_each_plan_waits_for_its_own_solve_s_cpu_time_in_its_worker(
