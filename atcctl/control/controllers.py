@@ -5,7 +5,10 @@ it offers its events (period, priority, callback) and each callback returns what
 records, plans, setpoints) for the runner to log. The runner also decides when each plan takes
 effect (at once, or after its layer's delay: atcctl/sim/delivery.py): the plant then flies a
 single-level or local plan, and a bi-level controller adopts a global one
-(:meth:`BiLevelController.adopt`). docs/control.md ("Controllers") says what each does.
+(:meth:`BiLevelController.adopt`). docs/control.md ("Controllers") says what each does. A
+period's independent problems (per aircraft, or per conflict cluster) may be solved on worker
+processes (atcctl.control.pool); the warm
+starts stay here, so the results are the same either way.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
+from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas
@@ -33,6 +37,7 @@ from atcctl.model.scenario import (
 )
 
 Array = NDArray[np.float64]
+Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether the solve failed
 
 
 class PlantView(Protocol):
@@ -107,11 +112,12 @@ class _Memory:
 @dataclass
 class LayerSolver:
     """Solves one layer for groups of aircraft, warm-starting each aircraft from its own shifted
-    previous plan."""
+    previous plan; independent problems go to ``pool`` (atcctl.control.pool)."""
 
     layer: Layer
     scenario: Scenario
     memory: dict[int, _Memory] = field(default_factory=dict)
+    pool: SolvePool = field(default_factory=SolvePool)
 
     def __post_init__(self) -> None:
         self.centers, self.radii = forbidden_areas(self.scenario)
@@ -174,11 +180,37 @@ class LayerSolver:
             lam.append(c)
         return np.stack(guess), np.stack(lam)
 
-    def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> tuple[SqpResult, Array, bool]:
+    def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> Solved:
         """The SQP result, the plan to use (n, N, 2) and whether the solve failed (then the plan
-        is the shifted previous one, or straight flight when there is none)."""
+        is the shifted previous one, or straight flight when there is none). The problem's
+        conflict clusters (separation on) are solved on the pool's processes, when it has more
+        than one."""
         guess, lam = self._warm(group, t_ms)
-        result = solve(ocp, guess, self.options, lam)
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        result = solve(ocp, guess, self.options, lam, clusters)
+        return self._settle(t_ms, group, ocp, guess, result)
+
+    def solve_groups(
+        self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp]
+    ) -> list[Solved]:
+        """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on the pool's
+        processes when it has more than one and there is more than one group (one group: its
+        conflict clusters are). The warm starts are taken and kept here, so the results do not
+        depend on which process solved what."""
+        if self.pool.serial or len(groups) < 2:
+            return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
+        starts = [self._warm(g, t_ms) for g in groups]
+        jobs = [SolveJob(ocp, guess, lam) for ocp, (guess, lam) in zip(ocps, starts, strict=True)]
+        results = self.pool.solve_all(jobs, self.options)
+        return [
+            self._settle(t_ms, g, ocp, guess, result)
+            for g, ocp, (guess, _), result in zip(groups, ocps, starts, results, strict=True)
+        ]
+
+    def _settle(
+        self, t_ms: int, group: Sequence[int], ocp: Ocp, guess: Array | None, result: SqpResult
+    ) -> Solved:
+        """A solve's outcome: its plan remembered as the next warm start, or the fallback."""
         failed = result.status is SqpStatus.FAILED
         if failed:
             fallback = guess if guess is not None else ocp.clip(np.zeros_like(result.inputs))
@@ -188,9 +220,28 @@ class LayerSolver:
         return result, result.inputs, False
 
 
-def _solve_group(solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp) -> list[Record]:
-    """Solve, and say what was done: the solve and the plan to fly."""
-    result, plan, failed = solver.solve(t_ms, group, ocp)
+def _solve_groups(
+    solver: LayerSolver,
+    t_ms: int,
+    groups: Sequence[Sequence[int]],
+    ocps: Sequence[Ocp],
+) -> list[Record]:
+    """Solve the groups (on the solver's pool, atcctl.control.pool), and say what was done:
+    each group's solve and its plan to fly, group after group. A group's problem reads only its
+    own aircraft's states and held inputs, and no plan takes effect before the callback has
+    returned (the runner delivers them), so this is what solving group by group gives."""
+    records: list[Record] = []
+    solved = solver.solve_groups(t_ms, groups, ocps)
+    for group, ocp, outcome in zip(groups, ocps, solved, strict=True):
+        records += _group_records(solver, t_ms, group, ocp, outcome)
+    return records
+
+
+def _group_records(
+    solver: LayerSolver, t_ms: int, group: Sequence[int], ocp: Ocp, outcome: Solved
+) -> list[Record]:
+    """One group's solve and the plan to fly."""
+    result, plan, failed = outcome
     layer = solver.layer
     states = ocp.rollout(plan) if failed else result.states
     return [
@@ -207,9 +258,10 @@ def _u_prev(plant: PlantView, group: Sequence[int]) -> Array:
 class SingleLevelController:
     spec: SingleLevel
     scenario: Scenario
+    pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.solver = LayerSolver(self.spec.layer, self.scenario)
+        self.solver = LayerSolver(self.spec.layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
@@ -217,15 +269,12 @@ class SingleLevelController:
 
     def on_solve(self, t_ms: int, plant: PlantView) -> list[Record]:
         idx = [int(i) for i in plant.active_indices()]
-        groups = [idx] if self.spec.layer.separation else [[i] for i in idx]
-        records: list[Record] = []
-        for group in groups:
-            if not group:
-                continue
-            x0 = plant.states[group].copy()
-            ocp = self.solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
-            records += _solve_group(self.solver, t_ms, group, ocp)
-        return records
+        groups = [g for g in ([idx] if self.spec.layer.separation else [[i] for i in idx]) if g]
+        ocps = [
+            self.solver.ocp(plant.states[g].copy(), _u_prev(plant, g), self.destinations[g])
+            for g in groups
+        ]
+        return _solve_groups(self.solver, t_ms, groups, ocps)
 
 
 @dataclass
@@ -244,10 +293,11 @@ class BiLevelController:
     scenario: Scenario
     setpoints: dict[int, _Setpoints] = field(default_factory=dict)
     predicted: dict[int, tuple[int, Array]] = field(default_factory=dict)  # t → next global x0
+    pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario)
-        self.local_solver = LayerSolver(self.spec.local_layer, self.scenario)
+        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario, pool=self.pool)
+        self.local_solver = LayerSolver(self.spec.local_layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 
     def events(self) -> list[ControllerEvent]:
@@ -329,20 +379,19 @@ class BiLevelController:
     def on_local(self, t_ms: int, plant: PlantView) -> list[Record]:
         idx = [int(i) for i in plant.active_indices()]
         layer = self.spec.local_layer
-        groups = [idx] if layer.separation else [[i] for i in idx]
-        records: list[Record] = []
+        groups = [g for g in ([idx] if layer.separation else [[i] for i in idx]) if g]
+        ocps = []
         for group in groups:
-            if not group:
-                continue
             x0 = plant.states[group].copy()
-            ocp = self.local_solver.ocp(
-                x0,
-                _u_prev(plant, group),
-                self._targets(t_ms, group, x0),
-                self._constraints(t_ms, group),
+            ocps.append(
+                self.local_solver.ocp(
+                    x0,
+                    _u_prev(plant, group),
+                    self._targets(t_ms, group, x0),
+                    self._constraints(t_ms, group),
+                )
             )
-            records += _solve_group(self.local_solver, t_ms, group, ocp)
-        return records
+        return _solve_groups(self.local_solver, t_ms, groups, ocps)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
@@ -393,8 +442,11 @@ class BiLevelController:
 
 
 def build_controller(
-    spec: Controller, scenario: Scenario
+    spec: Controller, scenario: Scenario, pool: SolvePool | None = None
 ) -> SingleLevelController | BiLevelController:
+    """The controller for ``spec``; its independent solves go to ``pool`` (default: solved in
+    this process)."""
+    pool = pool if pool is not None else SolvePool()
     if isinstance(spec, SingleLevel):
-        return SingleLevelController(spec, scenario)
-    return BiLevelController(spec, scenario)
+        return SingleLevelController(spec, scenario, pool)
+    return BiLevelController(spec, scenario, pool=pool)

@@ -28,6 +28,7 @@ from atcctl.control.controllers import (
     SolveRecord,
     build_controller,
 )
+from atcctl.control.pool import SolvePool, WorkerLost
 
 if TYPE_CHECKING:
     from atcctl.io.mcap_log import LogWriter
@@ -70,6 +71,16 @@ class SolveOutOfMemory(Exception):
         )
 
 
+class SolverProcessLost(Exception):
+    """A solver process (``--workers``) ended in the middle of a solve: killed, or crashed in a
+    QP backend's native code; raised once the log is closed with what ran."""
+
+    def __init__(self, layer: str, t_ms: int, why: str, log: Path | None) -> None:
+        self.layer, self.t_ms, self.log = layer, t_ms, log
+        kept = "; the log keeps what ran" if log is not None else ""
+        super().__init__(f"{why}, solving layer {layer} at t = {t_ms / 1000:g} s{kept}")
+
+
 def _estimate(scenario: Scenario, spec: Controller, layer: Layer) -> str:
     size = layer_size(scenario, spec, layer)
     return "no estimate" if size is None else size.summary()
@@ -83,9 +94,17 @@ def _solving_layer(spec: Controller, kind: str) -> Layer | None:
 
 
 @dataclass
-class _OutOfMemory:
+class _SolveFailure:
+    """A solve that stopped the run: its layer and time, and what went wrong (``lost``, a
+    solver process ended: why; else it ran out of memory)."""
+
     layer: Layer | None = None
     t_ms: int = 0
+    lost: str | None = None
+
+    def reason(self) -> str:
+        """The ``interrupted`` event's reason."""
+        return "out of memory" if self.lost is None else "solver process lost"
 
 
 @dataclass(frozen=True)
@@ -243,11 +262,17 @@ def run(
     log_path: Path | None = None,
     progress: Callable[[Progress], None] | None = None,
     overrides: Sequence[Override] = (),
+    workers: int = 1,
 ) -> RunResult:
     """Run ``spec`` on ``scenario``; ``overrides`` (the settings a sweep gave outside the file)
-    are recorded in the log so that `report` rebuilds the same scenario."""
+    are recorded in the log so that `report` rebuilds the same scenario. ``workers`` processes
+    solve a period's independent problems (atcctl.control.pool; 1: all in this process): the
+    run flies and logs the same either way, but for the measured times (and what they decide: a
+    `delay measured` layer's delays)."""
     plant = Plant(scenario)
-    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario)
+    # no processes until a period has more than one problem; ended after the log is closed
+    pool = SolvePool(workers)
+    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario, pool)
     layers = layer_infos(spec)
     derived = spec.derived_from
     log = None
@@ -260,7 +285,7 @@ def run(
     end_ms = scenario.settings.duration_cap_ms
     step_ms = scenario.settings.step_ms
     periods = {layer.key: layer.period_s for layer in layers}
-    oom = _OutOfMemory()
+    failure = _SolveFailure()
 
     splits = Splits(step_ms)
 
@@ -297,9 +322,12 @@ def run(
             except MemoryError:
                 # Remember where, and stop: leaving the handler drops the traceback and with it
                 # the failed solve's arrays, so that the metrics and the log can still be written.
-                oom.layer, oom.t_ms = _solving_layer(spec, kind), t_ms
+                failure.layer, failure.t_ms = _solving_layer(spec, kind), t_ms
                 records = []
-            if oom.layer is not None:
+            except WorkerLost as e:
+                failure.layer, failure.t_ms, failure.lost = _solving_layer(spec, kind), t_ms, str(e)
+                records = []
+            if failure.layer is not None:
                 return
             solves = {
                 (r.layer, r.role, r.aircraft): r for r in records if isinstance(r, SolveRecord)
@@ -328,21 +356,24 @@ def run(
     log_error: LogWriteError | None = None
     # Whatever ends the run (the end, Ctrl-C, a failure), the log gets the metrics of what ran
     # and is closed; the SIGINT handler stays in place until then and ignores Ctrl-C while the
-    # run closes, so a Ctrl-C cannot cut it.
-    with _sigint_stops() as stop:
+    # run closes, so a Ctrl-C cannot cut it. The solver processes end after that (waiting for
+    # any solve still running when the run was cut), before the handler goes.
+    with _sigint_stops() as stop, pool:
         try:
             try:
                 scheduler.run(
                     end_ms,
-                    stop=lambda: stop.asked() or oom.layer is not None or not plant.active.any(),
+                    stop=lambda: (
+                        stop.asked() or failure.layer is not None or not plant.active.any()
+                    ),
                 )
-                interrupted = stop.asked() or oom.layer is not None
+                interrupted = stop.asked() or failure.layer is not None
             except KeyboardInterrupt:  # raised by a caller's progress callback, say
                 interrupted = True
             except LogWriteError as e:  # a full disk: the run stops, what it logged stays
                 interrupted, log_error = True, e
             if interrupted and log is not None and log_error is None:
-                reason = "out of memory" if oom.layer is not None else "SIGINT"
+                reason = "SIGINT" if failure.layer is None else failure.reason()
                 try:
                     log.event(scheduler.now_ms, EventKind.INTERRUPTED, {"reason": reason})
                 except LogWriteError as e:
@@ -356,9 +387,11 @@ def run(
                     _close_log(log, metrics)
                 except LogWriteError as e:
                     log_error = e
-    if oom.layer is not None:
+    if failure.layer is not None and failure.lost is not None:
+        raise SolverProcessLost(failure.layer.name, failure.t_ms, failure.lost, log_path)
+    if failure.layer is not None:
         raise SolveOutOfMemory(
-            oom.layer.name, oom.t_ms, _estimate(scenario, spec, oom.layer), log_path
+            failure.layer.name, failure.t_ms, _estimate(scenario, spec, failure.layer), log_path
         )
     return RunResult(
         scenario,

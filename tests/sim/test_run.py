@@ -1,9 +1,15 @@
-"""Whole runs: repeatable trajectories, a log that gives back the run's metrics, Ctrl-C."""
+"""Whole runs: repeatable trajectories, a log that gives back the run's metrics, Ctrl-C, solver
+processes (``workers``) that change nothing but the measured times."""
 
 from __future__ import annotations
 
+import math
+import multiprocessing
+import os
 import signal
 from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -12,14 +18,18 @@ import numpy as np
 import pytest
 import zstandard
 
+from atcctl.control import pool as pool_module
+from atcctl.control.controllers import PlanRecord, SetpointRecord, SolveRecord
+from atcctl.control.pool import SolvePool
 from atcctl.io.mcap_log import LogWriter, read_log
 from atcctl.lang.compile import compile_source
 from atcctl.model.records import SolveStats
 from atcctl.model.resolve import derive_controller
 from atcctl.model.results import LayerCompute, RunMetrics
 from atcctl.model.scenario import Controller, Scenario
+from atcctl.sim import run as run_module
 from atcctl.sim.replay import metrics_from_log
-from atcctl.sim.run import Progress, RunResult, run
+from atcctl.sim.run import Progress, RunResult, SolverProcessLost, run
 from tests.conftest import EXAMPLES
 from tests.sim.conftest import compile_scenario
 
@@ -260,3 +270,230 @@ def test_a_solve_in_elastic_mode_is_an_event_in_the_log(tmp_path: Path) -> None:
     events = [e for e in logged.events if e.kind == "elastic"]
     assert [e.t_ms for e in events] == [s.t_ms for s in elastic]
     assert events[0].data["layer"] == "sl" and events[0].data["aircraft"] == ["A", "B"]
+
+
+def four_aircraft(minutes: int, delay: str | None = None) -> Scenario:
+    """scenario6_four_aircraft.atc, cut short: four aircraft whose local layers (and SL-DC's)
+    have separation off, so each period's local solves are four problems. ``delay``: every
+    layer's (docs/control.md, "Compute delay")."""
+    source = (EXAMPLES / "scenario6_four_aircraft.atc").read_text()
+    source = source.replace("duration    45 min", f"duration    {minutes} min", 1)
+    if delay is not None:
+        rough = "    separation  on\n}"
+        assert rough in source
+        source = source.replace(rough, f"    separation  on\n    delay       {delay}\n}}", 1)
+    scenario = compile_scenario(source, "scenario6_four_aircraft.atc")
+    if delay is not None:
+        assert all(not layer.delay.off for layer in scenario.layers)
+    return scenario
+
+
+@dataclass
+class Batches:
+    """What a run's pool was given: the size of each batch, and every worker process seen."""
+
+    sizes: list[int] = field(default_factory=list)
+    processes: list[multiprocessing.process.BaseProcess] = field(default_factory=list)
+
+
+@pytest.fixture
+def batches(monkeypatch: pytest.MonkeyPatch) -> Batches:
+    seen = Batches()
+    real = SolvePool._map
+
+    def batch(self: SolvePool, function: Any, jobs: Any, options: Any) -> Any:
+        out = real(self, function, jobs, options)
+        seen.sizes.append(len(jobs))
+        seen.processes += [p for p in multiprocessing.active_children() if p not in seen.processes]
+        return out
+
+    monkeypatch.setattr(SolvePool, "_map", batch)
+    return seen
+
+
+def recorded(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, int | None]]:
+    """Every record the controller hands the runner, in order, as it hands them, with the delay
+    after which the runner has a plan take effect (0 for the other records)."""
+    records: list[tuple[Any, int | None]] = []
+    real = run_module._Recorder.record
+
+    def record(self: Any, rec: Any, delay_ms: int | None = 0) -> None:
+        records.append((rec, delay_ms))
+        real(self, rec, delay_ms)
+
+    monkeypatch.setattr(run_module._Recorder, "record", record)
+    return records
+
+
+def assert_same_records(a: list[tuple[Any, int | None]], b: list[tuple[Any, int | None]]) -> None:
+    """The same plans (taking effect after the same delays), setpoints and solves, arrays to the
+    last bit; the solves' measured times aside."""
+    assert [(type(r), delay) for r, delay in a] == [(type(r), delay) for r, delay in b]
+    for (x, _), (y, _) in zip(a, b, strict=True):
+        assert (x.t_ms, x.aircraft) == (y.t_ms, y.aircraft)
+        if isinstance(x, PlanRecord):
+            assert np.array_equal(x.states, y.states) and np.array_equal(x.inputs, y.inputs)
+        elif isinstance(x, SetpointRecord):
+            assert np.array_equal(x.times_ms, y.times_ms)
+            assert np.array_equal(x.positions, y.positions)
+        else:
+            assert isinstance(x, SolveRecord) and isinstance(y, SolveRecord)
+            assert x.failed == y.failed
+            rx, ry = x.result, y.result
+            assert np.array_equal(rx.inputs, ry.inputs) and np.array_equal(rx.states, ry.states)
+            assert np.array_equal(rx.costates, ry.costates)
+            assert (rx.status, rx.iterations, rx.objective, rx.kkt, rx.violation) == (
+                ry.status,
+                ry.iterations,
+                ry.objective,
+                ry.kkt,
+                ry.violation,
+            )
+
+
+@pytest.mark.parametrize("delay", [None, "7 s"])
+@pytest.mark.parametrize("name", ["blc", "sl-dc"])
+def test_solver_processes_fly_and_log_the_bits_of_one_process(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, name: str, delay: str | None
+) -> None:
+    """Also with a fixed delay (7 s: off the 5 s plant steps, so each plan is a plant sample of
+    its own), whose plans take effect in the runner after the whole batch is back."""
+    scenario = four_aircraft(minutes=15, delay=delay)
+    spec = controller(scenario, name)
+    records = recorded(monkeypatch)
+    serial = run(scenario, spec, tmp_path / "serial.mcap", workers=1)
+    serial_records = records[:]
+    assert not batches.processes
+    records.clear()
+    parallel = run(scenario, spec, tmp_path / "parallel.mcap", workers=2)
+    assert max(batches.sizes) == 4 and len(batches.processes) == 2  # the batches went out
+    assert not multiprocessing.active_children()  # and the pool ended with the run
+    assert all(not p.is_alive() for p in batches.processes)
+
+    assert_same_path(serial, parallel)
+    assert_same_records(serial_records, records)
+    delays = {d for r, d in records if isinstance(r, PlanRecord)}
+    assert delays == ({0} if delay is None else {7000})
+    assert without_timing(serial.solves) == without_timing(parallel.solves)
+    assert without_compute_times(serial.metrics) == without_compute_times(parallel.metrics)
+    a, b = read_log(tmp_path / "serial.mcap"), read_log(tmp_path / "parallel.mcap")
+    assert a.complete and b.complete
+    assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
+    assert np.array_equal(a.states, b.states, equal_nan=True)
+    assert without_timing(a.solves) == without_timing(b.solves)
+
+
+def two_head_on_pairs(minutes: int, delay: str | None) -> Scenario:
+    """head_on.atc with a second head-on pair 200 km north, cut short: a layer with separation
+    on has two conflict clusters, one per pair (sqp.solve)."""
+    source = (EXAMPLES / "head_on.atc").read_text()
+    source = source.replace("duration    15 min", f"duration    {minutes} min", 1)
+    pair = "destination (0, 0) km }\n"
+    assert pair in source
+    north = (
+        "aircraft AC3 { position (0, 200) km    heading 90 deg   speed 200 m/s  "
+        "destination (140, 200) km }\n"
+        "aircraft AC4 { position (140, 200) km  heading -90 deg  speed 200 m/s  "
+        "destination (0, 200) km }\n"
+    )
+    source = source.replace(pair, pair + north, 1)
+    if delay is not None:
+        rough = "separation on                 # this layer enforces"
+        assert rough in source
+        source = source.replace(rough, f"delay {delay}\n    {rough}", 1)
+    return compile_scenario(source, "head_on.atc")
+
+
+@pytest.mark.parametrize("delay", [None, "3 s"])
+def test_the_conflict_clusters_of_a_coupled_layer_go_to_the_workers_with_the_same_bits(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches, delay: str | None
+) -> None:
+    """blc-sep: both layers have separation on, one problem each for the four aircraft, and
+    each splits into the two pairs, solved on the two workers."""
+    scenario = two_head_on_pairs(minutes=4, delay=delay)
+    spec = controller(scenario, "blc-sep")
+    records = recorded(monkeypatch)
+    serial = run(scenario, spec, tmp_path / "serial.mcap", workers=1)
+    serial_records = records[:]
+    records.clear()
+    assert not batches.processes
+    parallel = run(scenario, spec, tmp_path / "parallel.mcap", workers=2)
+    assert 2 in batches.sizes and len(batches.processes) == 2
+    assert not multiprocessing.active_children()
+    assert_same_path(serial, parallel)
+    assert_same_records(serial_records, records)
+    plans = [r for r, _ in records if isinstance(r, PlanRecord)]
+    assert {r.aircraft for r in plans} == {(0, 1, 2, 3)}  # one plan per layer and period
+    assert {d for r, d in records if isinstance(r, PlanRecord)} == (
+        {0} if delay is None else {3000}
+    )
+    assert without_timing(serial.solves) == without_timing(parallel.solves)
+    a, b = read_log(tmp_path / "serial.mcap"), read_log(tmp_path / "parallel.mcap")
+    assert a.plans == b.plans and a.setpoints == b.setpoints and a.events == b.events
+
+
+def test_with_a_measured_delay_each_plan_waits_for_its_own_solve_s_cpu_time_in_its_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches
+) -> None:
+    """`delay measured` with solver processes: each aircraft's local plan is delayed by the CPU
+    time of its own solve (measured in the worker that ran it), not by the batch's."""
+    scenario = four_aircraft(minutes=6, delay="measured")
+    records = recorded(monkeypatch)
+    run(scenario, controller(scenario, "blc"), tmp_path / "measured.mcap", workers=2)
+    assert max(batches.sizes) == 4 and len(batches.processes) == 2
+    solves = {
+        (r.t_ms, r.layer, r.aircraft): r.result.total_cpu_time
+        for r, _ in records
+        if isinstance(r, SolveRecord)
+    }
+    plans = [(r, d) for r, d in records if isinstance(r, PlanRecord)]
+    local = [(r, d) for r, d in plans if r.layer == "detailed"]
+    assert len({r.aircraft for r, _ in local}) == 4
+    for plan, delay in plans:
+        cpu_s = solves[(plan.t_ms, plan.layer, plan.aircraft)]
+        assert delay == math.ceil(cpu_s * 1000.0) > 0  # none is late: the periods are 30 s on
+
+
+def test_a_ctrl_c_while_the_workers_solve_ends_the_run_and_its_pool(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, batches: Batches
+) -> None:
+    """Two Ctrl-C while the run waits for a batch: the first asks it to stop, the second
+    interrupts the wait; the log is finished and no solver process outlives the run."""
+    scenario = four_aircraft(minutes=15)
+    log = tmp_path / "stopped.mcap"
+
+    def twice(function: Callable[..., Any]) -> Callable[..., Any]:
+        return interrupt_on_call(30, interrupt_on_call(30, function))
+
+    monkeypatch.setattr(Future, "result", twice(Future.result))
+    result = run(scenario, controller(scenario, "blc"), log, workers=2)
+    monkeypatch.undo()
+    assert result.interrupted and batches.processes
+    assert not multiprocessing.active_children()
+    logged = read_log(log)
+    assert logged.complete and logged.metrics is not None and logged.metrics.interrupted
+    assert [e.data["reason"] for e in logged.events if e.kind == "interrupted"] == ["SIGINT"]
+
+
+def _lost(ocp: Any, guess: Any, options: Any, costates: Any) -> Any:
+    """In place of sqp.solve in a worker: the worker dies (module-level: it is sent by name)."""
+    os._exit(1)
+
+
+def test_a_lost_solver_process_stops_the_run_with_its_log_closed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scenario = four_aircraft(minutes=15)
+    log = tmp_path / "lost.mcap"
+    monkeypatch.setattr(pool_module, "solve", _lost)
+    with pytest.raises(SolverProcessLost) as caught:
+        run(scenario, controller(scenario, "blc"), log, workers=2)
+    assert (caught.value.layer, caught.value.t_ms, caught.value.log) == ("detailed", 0, log)
+    assert str(caught.value).startswith("a solver process ended in the middle of a solve")
+    assert str(caught.value).endswith("solving layer detailed at t = 0 s; the log keeps what ran")
+    assert not multiprocessing.active_children()
+    logged = read_log(log)
+    assert logged.complete and logged.metrics is not None and logged.metrics.interrupted
+    reasons = [e.data["reason"] for e in logged.events if e.kind == "interrupted"]
+    assert reasons == ["solver process lost"]
+    assert [s.layer for s in logged.solves] == ["rough"]  # the global solve before it
