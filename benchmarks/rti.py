@@ -14,9 +14,11 @@ deterministic.
 
 Per run: each aircraft's flown path length (on the plant path, as `atcctl run` reports it), the
 largest relative path difference RTI against full over the aircraft, the LoS interval and
-intrusion counts, arrivals, the QPs solved and the solving thread's CPU time of each mode, and
-the CPU ratio RTI/full. A run passes when every aircraft's path is within 1 % of full's and RTI
-has no more LoS intervals than full. CPU times are this shared machine's; the ratio is the figure.
+intrusion counts, arrivals, the solves and SQP iterations (a solve of independent conflict
+clusters iterates each cluster: RTI's one QP is per cluster), the solving thread's CPU time of
+each mode, and the CPU ratio RTI/full. A run passes when every aircraft's path is within 1 % of
+full's and RTI has no more LoS intervals than full. CPU times are this shared machine's; the
+ratio is the figure.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ class Figures:
     intrusions: int  # intervals inside a forbidden area
     arrived: int
     aircraft: int
-    qps: int  # SQP iterations (QPs solved) over all solves
+    qps: int  # SQP iterations over all solves (each cluster of a solve its own)
     solves: int
     cpu_s: float  # CPU time of the solving thread, all solves
     wall_s: float  # the whole run's wall time
@@ -200,13 +202,14 @@ def compare(example: str, scenario: Scenario, name: str) -> Comparison:
     return Comparison(example, name, full, rti)
 
 
-HEADER = (
-    f"{'example':<24} {'controller':<18} {'mode':<5} {'paths (km)':<36} {'LoS':>4} {'intr':>4} "
-    f"{'arrived':>7} {'QPs':>6} {'CPU (s)':>8}"
-)
+def header(width: int) -> str:
+    return (
+        f"{'example':<24} {'controller':<{width}} {'mode':<5} {'paths (km)':<36} {'LoS':>4} "
+        f"{'intr':>4} {'arrived':>7} {'solves':>6} {'iters':>6} {'CPU (s)':>8}"
+    )
 
 
-def rows(c: Comparison) -> list[str]:
+def rows(c: Comparison, width: int) -> list[str]:
     out = []
     for mode, f in (("full", c.full), ("rti", c.rti)):
         if f is None:
@@ -214,9 +217,9 @@ def rows(c: Comparison) -> list[str]:
         paths = " ".join(f"{p / 1000:.3f}" for p in f.paths_m)
         first = mode == "full"
         out.append(
-            f"{c.example if first else '':<24} {c.controller if first else '':<18} {mode:<5} "
-            f"{paths:<36} {f.los:>4} {f.intrusions:>4} {f'{f.arrived}/{f.aircraft}':>7} "
-            f"{f.qps:>6} {f.cpu_s:>8.2f}"
+            f"{c.example if first else '':<24} {c.controller if first else '':<{width}} "
+            f"{mode:<5} {paths:<36} {f.los:>4} {f.intrusions:>4} "
+            f"{f'{f.arrived}/{f.aircraft}':>7} {f.solves:>6} {f.qps:>6} {f.cpu_s:>8.2f}"
         )
     return out
 
@@ -257,25 +260,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     commit = _commit()
     start = time.perf_counter()
-    comparisons: list[Comparison] = []
-    print(HEADER)
-    print("-" * len(HEADER))
+    cases: list[tuple[str, Scenario, str]] = []
     for path in examples_chosen(args.examples):
         report = check_file(path)
         if report.scenario is None:
             print(f"{path.name} does not compile", file=sys.stderr)
             return 2
-        for name in controller_names(report.scenario):
-            if args.controllers and name not in args.controllers:
-                continue
-            c = compare(path.stem, report.scenario, name)
-            comparisons.append(c)
-            for line in rows(c):
-                print(line)
-            print(c.verdict(), flush=True)
+        cases += [
+            (path.stem, report.scenario, name)
+            for name in controller_names(report.scenario)
+            if not args.controllers or name in args.controllers
+        ]
+    width = max([len("controller"), *(len(name) for _, _, name in cases)])
+    top = header(width)
+    print(top)
+    print("-" * len(top))
+    comparisons: list[Comparison] = []
+    for example, scenario, name in cases:
+        c = compare(example, scenario, name)
+        comparisons.append(c)
+        for line in rows(c, width):
+            print(line)
+        print(c.verdict(), flush=True)
     total = time.perf_counter() - start
     passed = [c for c in comparisons if c.passes]
-    print("-" * len(HEADER))
+    print("-" * len(top))
     print(
         f"{len(passed)} of {len(comparisons)} runs within 1 % of path and no new LoS under RTI "
         f"({total:.0f} s on {os.cpu_count()} cores, {platform.machine()}, "
