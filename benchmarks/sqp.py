@@ -77,6 +77,7 @@ SCENARIO4_AREA = ((200.0 * KM, 30.0 * KM), 75.0 * KM)
 # The centralized cases: forbidden areas near the centre that the converging flows must avoid.
 CENTRAL_AREAS = (((40.0 * KM, 25.0 * KM), 20.0 * KM), ((-45.0 * KM, -35.0 * KM), 15.0 * KM))
 SEPARATION_M = 5 * NM  # 9260 m
+CROSSING_CLEAR_S = 180.0  # crossing(): no conflict of straight flights this early
 
 # Each solve is timed this many times (it is deterministic) and the fastest kept: the machine
 # is shared, and the minimum is the estimate least disturbed by other processes. Solves slower
@@ -198,30 +199,43 @@ def crossing(n: int, seed: int = 3, horizon: int = 15) -> Ocp:
     """``n`` aircraft of random crossing traffic at the 50's density (one per ~1,900 km²): placed
     one at a time, uniformly in the ring 100..R km around the centre (R grows with √n), each at
     least twice the separation from the others and clear of the areas, and flying through an aim
-    point within ±15·√(n/3) km of the centre toward a target three times as far. converging()
-    draws all positions at once, which for 100 aircraft on its ring never comes clear."""
+    point within ±15·√(n/3) km of the centre toward a target three times as far. A candidate
+    whose straight flight would come within the separation of an aircraft already placed in the
+    first CROSSING_CLEAR_S is drawn again: with turns of ±0.25 deg/s such a conflict cannot be
+    resolved (two aircraft head-on 18.5 km apart can move 1 km apart before they meet), and the
+    solve ends infeasible, in elastic mode and restarts, which measures nothing of the scale.
+    converging() draws all positions at once, which for 100 aircraft on its ring never comes
+    clear."""
     rng = np.random.default_rng(seed)
     inner = 100.0 * KM
     outer = math.sqrt(n * 1885.0 * KM**2 / math.pi + inner**2)
     aim_half_width = 15.0 * KM * math.sqrt(n / 3.0)
     centers = np.array([c for c, _ in CENTRAL_AREAS])
     radii = np.array([r for _, r in CENTRAL_AREAS])
-    pos = np.zeros((0, 2))
+    pos, vel, targets = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+    speeds: list[float] = []
+    t = np.linspace(0.0, CROSSING_CLEAR_S, 61)
     while pos.shape[0] < n:
         radius = math.sqrt(rng.uniform(inner**2, outer**2))  # uniform over the ring's area
         bearing = rng.uniform(0.0, 2 * math.pi)
         p = radius * np.array([math.sin(bearing), math.cos(bearing)])
+        aim = rng.uniform(-aim_half_width, aim_half_width, 2)
+        target = aim + 3.0 * (aim - p)
+        speed = float(rng.uniform(185.0, 200.0))
+        v = speed * (target - p) / np.linalg.norm(target - p)
         apart = np.linalg.norm(pos - p, axis=1)
-        if (apart.size == 0 or apart.min() > 2 * SEPARATION_M) and bool(
-            np.all(np.linalg.norm(centers - p, axis=1) > radii + 5 * KM)
-        ):
-            pos = np.vstack([pos, p])
-    aim = rng.uniform(-aim_half_width, aim_half_width, (n, 2))
-    targets = aim + 3.0 * (aim - pos)
-    d = targets - pos
-    heading = np.arctan2(d[:, 0], d[:, 1])
-    speed = rng.uniform(185.0, 200.0, n)
-    x0 = np.column_stack([pos, speed, heading])
+        # straight flight: relative position at each t, for every aircraft placed
+        rel = (pos - p)[:, None, :] + (vel - v)[:, None, :] * t[None, :, None]
+        clear = apart.size == 0 or (
+            apart.min() > 2 * SEPARATION_M
+            and float(np.linalg.norm(rel, axis=-1).min()) > SEPARATION_M
+        )
+        if clear and bool(np.all(np.linalg.norm(centers - p, axis=1) > radii + 5 * KM)):
+            pos, vel = np.vstack([pos, p]), np.vstack([vel, v])
+            targets = np.vstack([targets, target])
+            speeds.append(speed)
+    heading = np.arctan2(vel[:, 0], vel[:, 1])  # clockwise from north
+    x0 = np.column_stack([pos, np.array(speeds), heading])
     return _ocp(x0, targets, horizon, CENTRAL_AREAS, SEPARATION_M)
 
 
