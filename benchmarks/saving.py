@@ -490,7 +490,7 @@ def row(p: Point) -> list[str]:
         status += f", stopped at {r.metrics.simulated_s:.0f} s"
     if p.repeats > 1:
         status += f", median of {p.repeats}"
-    ratios = " · ".join(f"{x.layer} {ratio(x.realtime_margin)}" for x in r.compute.layers)
+    ratios = " · ".join(f"{x.layer} {ratio(x.cpu_realtime_margin)}" for x in r.compute.layers)
     closest = r.metrics.min_separation_m
     more = "≥ " if not p.complete else ""  # compute so far: less than a whole run's
     return [
@@ -700,12 +700,12 @@ def realtime(points: Sequence[Point], controllers: Sequence[str]) -> str:
             continue
         last = max(done, key=lambda p: p.n)
         assert last.result is not None
-        worst = max((x.realtime_margin for x in last.result.compute.layers), default=math.nan)
+        worst = max((x.cpu_realtime_margin for x in last.result.compute.layers), default=math.nan)
         parts.append(f"{c} {ratio(worst)} at {last.n}")
     late = [
         f"{p.controller} at {p.n}"
         for p in points
-        if p.result is not None and any(x.realtime_margin > 1 for x in p.result.compute.layers)
+        if p.result is not None and any(x.cpu_realtime_margin > 1 for x in p.result.compute.layers)
     ]
     if not parts:
         return ""
@@ -737,12 +737,16 @@ def section(
         "all aircraft together (scenario 8), SL-AC is N = 24 at 10 s. Each point is one "
         f"`atcctl run` (the traffic files are in `{about['files']}`), stopped when over "
         f"{about['budget_s']:.0f} s; compute is CPU time of the solving thread, eq. 29 on it; "
-        "max solve / period is each layer's longest solve (wall time) over its period, the "
+        "max solve / period is each layer's longest solve (CPU time) over its period, the "
         "real-time margin; LoS counts every interval below 5 nm on the continuous path, however "
         "shallow (closest says how deep); a point's wall time, of all its runs, includes about "
         f"a second of each process's start. A point that ran in under {REPEAT_BELOW_S:.0f} s "
-        f"was run {about['repeats']} times: its compute is the median, with the runs' range. "
-        f"Measured at commit {about['commit']}, {about['date']}, {about['machine']}; the "
+        + (
+            f"was run {about['repeats']} times: its compute is the median, with the runs' range. "
+            if about["repeats"] != 1
+            else "was run once. "
+        )
+        + f"Measured at commit {about['commit']}, {about['date']}, {about['machine']}; the "
         f"points took {about['seconds']:.0f} s in all.",
         "",
         *markdown_table(points),
