@@ -21,12 +21,10 @@ from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
 from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
-from atcctl.control.ocp.sparsity import conflict_clusters, near_pairs
+from atcctl.control.ocp.sparsity import components, conflict_clusters, near_pairs
 from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
@@ -155,7 +153,7 @@ def solve(
     opts = options or SqpOptions()
     solve_all = clusters or solve_clusters
     start = ocp.clip(guess if guess is not None else initial_guess(ocp))
-    groups = conflict_clusters(ocp, [ocp.rollout(start)])
+    groups = conflict_clusters(ocp, start)
     if len(groups) == 1:
         return solve_cluster(ocp, guess, opts, costates)
     solved: dict[tuple[int, ...], SqpResult] = {}
@@ -233,16 +231,14 @@ def _joined_clusters(ocp: Ocp, groups: Sequence[IntArray], states: Array) -> lis
     across = violated & (label[i] != label[j])
     if not across.any():
         return None
-    graph = sp.csr_matrix(
-        (np.ones(int(across.sum())), (label[i[across]], label[j[across]])),
-        shape=(len(groups), len(groups)),
+    # the graph of the aircraft: each cluster a star, plus the conflicts across clusters
+    within_i = np.concatenate([np.full(g.size - 1, g[0]) for g in groups])
+    within_j = np.concatenate([g[1:] for g in groups])
+    return components(
+        ocp.n_aircraft,
+        np.concatenate([within_i, i[across]]).astype(np.int64),
+        np.concatenate([within_j, j[across]]).astype(np.int64),
     )
-    _, component = connected_components(graph, directed=False)
-    joined = [
-        np.sort(np.concatenate([g for g, c in zip(groups, component, strict=True) if c == k]))
-        for k in np.unique(component)
-    ]
-    return sorted(joined, key=lambda g: int(g[0]))
 
 
 def solve_cluster(
@@ -403,7 +399,6 @@ def _solve_once(
         qp = build(penalty, z)
         return qp, solved(qp)
 
-    multipliers: Array | None = None  # the last QP's inequality multipliers
     # The circles' curvature (QpBuilder._circle_curvature) is for the local phase: after a full
     # step to a feasible plan with a KKT residual below ``local_kkt``, and after every curved
     # step taken. Far from a solution its multipliers are large and its Hessian indefinite, and
@@ -411,7 +406,7 @@ def _solve_once(
     # curves down along or that is CURVED_STEP_RATIO times the last step taken, is replaced by
     # the convex QP; one whose step the line search rejects costs its iteration. Either way the
     # local phase starts again only at half the KKT residual it failed at.
-    last: QpResult | None = None  # the last QP's solution
+    last: QpResult | None = None  # the last QP's solution (its z: the curvature's multipliers)
     local_phase = False
     local_kkt = LOCAL_KKT
     previous_kkt = np.inf
@@ -420,7 +415,7 @@ def _solve_once(
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
         curved = local_phase
-        qp = build(penalty, multipliers if curved else None)
+        qp = build(penalty, last.z if curved and last is not None else None)
         if last is not None and last.z.size == qp.h.size and last.z_box.size == qp.q.size:
             # The NLP's KKT residual at this plan with the last QP's multipliers (their estimate
             # for the plan its step led to), from this QP's gradients: for a converging SQP it
@@ -451,7 +446,6 @@ def _solve_once(
         if not res.found:
             status = SqpStatus.FAILED if iterations == 1 else SqpStatus.STALLED
             break
-        multipliers = res.z
         last = res
         backend = res.backend
         lam = -res.y.reshape(shape) / STATE_SCALE

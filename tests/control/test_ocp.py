@@ -147,11 +147,11 @@ def test_conflict_clusters_group_the_aircraft_that_pair_rows_join() -> None:
         horizon=12,
         separation_m=9260.0,
     )
-    plan = ocp.rollout(np.zeros((5, 12, 2)))
-    groups = conflict_clusters(ocp, [plan])
+    straight = np.zeros((5, 12, 2))
+    groups = conflict_clusters(ocp, straight)
     assert [g.tolist() for g in groups] == [[0, 1], [2], [3, 4]]
     assert [
-        g.tolist() for g in conflict_clusters(dataclasses.replace(ocp, separation_m=None), [plan])
+        g.tolist() for g in conflict_clusters(dataclasses.replace(ocp, separation_m=None), straight)
     ] == [[0, 1, 2, 3, 4]]
 
 

@@ -82,22 +82,25 @@ def near_pairs(ocp: Ocp, near: Sequence[Array]) -> NDArray[np.bool_]:
     return close
 
 
-def conflict_clusters(ocp: Ocp, near: Sequence[Array]) -> list[IntArray]:
-    """The aircraft in groups that no pair row joins (prune with ``near``): independent
-    problems, each its aircraft's indices in ascending order, the groups ordered by their
-    first aircraft. One group when the problem has no separation."""
+def conflict_clusters(ocp: Ocp, start: Array) -> list[IntArray]:
+    """The aircraft in groups that no pair row joins (prune with the plan of the inputs
+    ``start`` (n, N, 2)): independent problems, each its aircraft's indices in ascending order,
+    the groups ordered by their first aircraft. One group when the problem has no separation."""
     n = ocp.n_aircraft
     if ocp.separation_m is None or n < 2:
         return [np.arange(n, dtype=np.int64)]
-    rows = prune(ocp, near)
-    graph = sp.csr_matrix(
-        (np.ones(rows.s_i.size), (rows.s_i, rows.s_j)), shape=(n, n), dtype=np.float64
-    )
-    count, label = connected_components(graph, directed=False)
-    # components are labelled in order of their lowest aircraft
+    rows = prune(ocp, [ocp.rollout(start)])
+    return components(n, rows.s_i, rows.s_j)
+
+
+def components(n: int, i: IntArray, j: IntArray) -> list[IntArray]:
+    """The connected components of the graph on 0..n−1 with the edges (i, j): each its
+    vertices in ascending order, the components ordered by their lowest vertex."""
+    graph = sp.csr_matrix((np.ones(i.size), (i, j)), shape=(n, n), dtype=np.float64)
+    _, label = connected_components(graph, directed=False)
     order = np.argsort(label, kind="stable")
-    bounds = np.cumsum(np.bincount(label, minlength=count))[:-1]
-    return [group.astype(np.int64) for group in np.split(order, bounds)]
+    groups = np.split(order, np.flatnonzero(np.diff(label[order])) + 1)
+    return sorted((g.astype(np.int64) for g in groups), key=lambda g: int(g[0]))
 
 
 def closest_approach_rows(ocp: Ocp, rows: Rows) -> IntArray:
