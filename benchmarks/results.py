@@ -16,7 +16,6 @@ import importlib.util
 import math
 import os
 import platform
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -27,6 +26,7 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
+from checkout import describe
 
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
@@ -672,28 +672,12 @@ SECTIONS: dict[str, Callable[[], Section | None]] = {
 }
 
 
-def _commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        return out.stdout.strip() + (" with uncommitted changes" if dirty else ", a clean checkout")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--only", nargs="+", choices=list(SECTIONS), help="these scenarios")
     args = parser.parse_args(argv)
-    commit = _commit()  # before anything is written: the checkout as it was
+    # before anything is written: the checkout as it was
+    commit = describe(ROOT, clean=", a clean checkout")
     OUT.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     sections = []

@@ -28,7 +28,6 @@ import json
 import math
 import os
 import platform
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -37,6 +36,8 @@ from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from checkout import describe
 
 from atcctl.check import check_file
 from atcctl.model.resolve import DERIVABLE, derive_controller
@@ -235,30 +236,13 @@ def examples_chosen(only: Sequence[str] | None) -> list[Path]:
     return [e for e in found if e.stem in wanted]
 
 
-def _commit() -> str:
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        return sha + (" with uncommitted changes" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument("--examples", nargs="+", help="example names (head_on or head_on.atc)")
     parser.add_argument("--controllers", nargs="+", help="only these controllers")
     parser.add_argument("--json", metavar="OUT", help="write the figures as JSON to OUT")
     args = parser.parse_args(argv)
-    commit = _commit()
+    commit = describe(ROOT)
     start = time.perf_counter()
     cases: list[tuple[str, Scenario, str]] = []
     for path in examples_chosen(args.examples):

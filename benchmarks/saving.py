@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from checkout import describe
 
 from atcctl.io.jsonenc import jsonable
 from atcctl.model.comparison import add_reductions, merge_repeats, reduction
@@ -773,27 +774,6 @@ def section(
 # --- the whole curve ---------------------------------------------------------------------------
 
 
-def _commit() -> str:
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", "atcctl", "benchmarks/saving.py"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        return head + (" with uncommitted changes" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 # what saving.json says of the whole run, beside its points
 ABOUT = ("seed", "budget_s", "repeats", "commit", "date", "machine", "seconds", "files")
 
@@ -843,7 +823,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out: Path = args.out
     files = out / "saving"
     files.mkdir(parents=True, exist_ok=True)
-    commit = _commit()
+    commit = describe(ROOT, ("atcctl", "benchmarks/saving.py"))
     started = time.perf_counter()
     points: list[Point] = []
     print(" | ".join(COLUMNS), flush=True)
