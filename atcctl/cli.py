@@ -36,6 +36,16 @@ WORKERS_HELP = (
     "them in this process. The results are the same bit for bit whatever N is, but for the "
     "measured times (and the delays they decide, with `delay measured`)."
 )
+# run's and compare's --workers (sweep's has its own default: its points run at once already)
+CoresWorkers = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        metavar="N",
+        help=f"{WORKERS_HELP} Default: the cores this process may use.",
+        show_default=False,
+    ),
+]
 
 
 class PlotKind(StrEnum):
@@ -99,15 +109,7 @@ def run_command(
         Path | None, typer.Option("--out", "-o", help="The MCAP log (default runs/FILE.NAME.mcap).")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            "--workers",
-            metavar="N",
-            help=f"{WORKERS_HELP} Default: the cores this process may use.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: CoresWorkers = None,
 ) -> None:
     """Run a scenario with one controller, log it to MCAP and print a summary.
 
@@ -146,15 +148,7 @@ def compare(
             "its range (the trajectories are checked to be the same each time).",
         ),
     ] = 1,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            "--workers",
-            metavar="N",
-            help=f"{WORKERS_HELP} Default: the cores this process may use.",
-            show_default=False,
-        ),
-    ] = None,
+    workers: CoresWorkers = None,
 ) -> None:
     """Run several controllers on one scenario and compare them side by side (eq. 29's reduction
     against SL-AC when SL-AC is among them). One MCAP log per controller."""
