@@ -1,17 +1,17 @@
 """Benchmark of the SQP of one layer's NLP (issue 3, "Done when"): run by hand,
 
-    python benchmarks/sqp.py                       # the full run, under two minutes here
+    python benchmarks/sqp.py                       # the full run, a few minutes here
     python benchmarks/sqp.py --quick               # fewer solves per case
     python benchmarks/sqp.py --wind 10 -5          # a plant wind the controller does not know
     python benchmarks/sqp.py --profile "10 ac N=15"  # then cProfile that case's loop
 
 Cases: scenario 4's OCP (examples/scenario4_compute.atc: one aircraft, c = 30 s, the first
-forbidden area on its path) at N = 15, 30, 60, and centralized OCPs with 2, 10 and 50 aircraft
+forbidden area on its path) at N = 15, 30, 60, centralized OCPs with 2, 10 and 50 aircraft
 that converge on the centre of a circle (N = 15, c = 30 s, separation 5 nm, two forbidden areas),
-and with 100 and 200 aircraft of crossing traffic at the 50's density (issue 12; one or two
-solves each, the default backend only, IPOPT up to 100; run only when named in ``--cases``:
-they take many minutes). The growth table at the end fits the
-time per solve against aircraft × N over the cases with separation (``--cases`` runs a subset).
+and crossing traffic of 10, 25, 50, 100 and 200 aircraft at one density (the 50's: issue 12;
+four solves each, from 100 aircraft the default backend only, IPOPT up to 100). The growth
+table at the end fits the time per solve against aircraft × N over the traffic cases
+(``--cases`` runs a subset).
 
 Every case is a receding-horizon loop, as a layer runs it: solve, fly the first input for one
 period with the exact dynamics (the plant is the model, unless --wind), shift the plan and the
@@ -239,17 +239,20 @@ def crossing(n: int, seed: int = 3, horizon: int = 15) -> Ocp:
     return _ocp(x0, targets, horizon, CENTRAL_AREAS, SEPARATION_M)
 
 
+TRAFFIC = (10, 25, 50, 100, 200)  # crossing() at one density: the growth slope's cases
+
+
 def cases(quick: bool) -> list[Case]:
     single = 8 if quick else 40
     central = 10 if quick else 25  # the 10 aircraft's conflicts start at the 7th solve
     out = [Case(f"1 ac N={n}", scenario4(n), single, True) for n in (15, 30, 60)]
     out += [Case(f"{n} ac N=15", converging(n), central, False) for n in (2, 10)]
-    # a 50-aircraft solve takes seconds (the QP's factorization fills in): a few solves only
+    # a 50-aircraft solve takes a few tenths of a second: a few solves only
     out.append(Case("50 ac N=15", converging(50), 2 if quick else 5, False))
-    # issue 12's scale: a 100-aircraft QP took 3 s here, a 200-aircraft one ~1 min (each solve
-    # is several QPs): the fewest solves that still give a warm one, and one for 200
-    out.append(Case("100 ac N=15", crossing(100), 2, False))
-    out.append(Case("200 ac N=15", crossing(200), 1, False))
+    # issue 12's scale: crossing traffic at one density, so that the conflicts per aircraft
+    # stay the same and the slope measures the solver (converging() puts 10 and 50 aircraft
+    # on the same ring: five times the density, and the conflicts grow with its square)
+    out += [Case(f"{n} ac traffic", crossing(n), 2 if quick else 4, False) for n in TRAFFIC]
     return out
 
 
@@ -919,7 +922,7 @@ def targets_traffic(m: Measured, growth: float, primary: str) -> list[Target]:
         ),
         (
             "100 and 200 aircraft cases ran",
-            {"100 ac N=15", "200 ac N=15"} <= ran,
+            {"100 ac traffic", "200 ac traffic"} <= ran,
             ", ".join(sorted(c for c in ran if c.startswith(("100 ", "200 ")))) or "not run",
         ),
         (
@@ -949,7 +952,8 @@ def slope(x: Sequence[float], y: Sequence[float]) -> float:
 
 def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> float:
     """Issue 12: time per solve against aircraft × horizon over the centralized cases with
-    separation, and the fitted growth slope (log-log least squares; 1 is linear), returned."""
+    separation, and the fitted growth slopes (log-log least squares; 1 is linear): over the
+    traffic cases (one density), returned, and over the converging ones (for comparison)."""
     points = [
         (case, row)
         for case in all_cases
@@ -962,22 +966,29 @@ def print_growth(m: Measured, all_cases: Sequence[Case], primary: str) -> float:
     if not points:
         return math.nan
     print(f"\ngrowth with aircraft × N (separation cases, {primary}; warm medians):")
-    print("  case          n×N   ms/solve   QPs/solve     ms/QP  build/QP/rest ms per solve")
+    print("  case            n×N   ms/solve   QPs/solve     ms/QP  build/QP/rest ms per solve")
     for case, row in points:
         size = case.ocp.n_aircraft * case.ocp.horizon
         build, backend, rest = (1e3 * t for t in row.split_s)
         print(
-            f"  {case.name:12s} {size:5d} {row.median_ms:10.1f} {row.qps_per_solve:11.1f} "
+            f"  {case.name:14s} {size:5d} {row.median_ms:10.1f} {row.qps_per_solve:11.1f} "
             f"{row.qp_ms:9.1f}  {build:.0f}/{backend:.0f}/{rest:.0f}"
         )
-    sizes = [float(c.ocp.n_aircraft * c.ocp.horizon) for c, _ in points]
-    per_solve = slope(sizes, [r.median_ms for _, r in points])
-    per_qp = slope(sizes, [r.qp_ms for _, r in points])
-    large = [(s, r) for s, (c, r) in zip(sizes, points, strict=True) if c.ocp.n_aircraft >= 10]
-    tail = slope([s for s, _ in large], [r.median_ms for _, r in large])
+
+    def fitted(chosen: Sequence[tuple[Case, Row]], of: str) -> float:
+        sizes = [float(c.ocp.n_aircraft * c.ocp.horizon) for c, _ in chosen]
+        return slope(sizes, [getattr(r, of) for _, r in chosen])
+
+    traffic = [(c, r) for c, r in points if c.name.endswith(" traffic")]
+    converging_ = [(c, r) for c, r in points if not c.name.endswith(" traffic")]
+    per_solve = fitted(traffic, "median_ms")
     print(
-        f"  slope of time per solve: {per_solve:.2f} (all), {tail:.2f} (≥ 10 aircraft); "
-        f"of time per QP: {per_qp:.2f}  (issue 12's target ≤ 1.3)"
+        f"  slope of time per solve at one density ({len(traffic)} traffic cases, issue 12's "
+        f"target ≤ {TARGET_SLOPE:g}): {per_solve:.2f}; of time per QP: "
+        f"{fitted(traffic, 'qp_ms'):.2f}\n"
+        f"  over the converging cases (the density grows with n): "
+        f"{fitted(converging_, 'median_ms'):.2f} per solve, {fitted(converging_, 'qp_ms'):.2f} "
+        "per QP"
     )
     return per_solve
 
@@ -1039,10 +1050,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--cases: no case {name!r}; cases: {', '.join(by_name)}")
     if args.cases:
         all_cases = [c for c in all_cases if c.name in args.cases]
-    else:
-        # 100 aircraft took 9 min here (with IPOPT), and one 200-aircraft solve over 25 min:
-        # they run when named, so that the default run stays a few minutes
-        all_cases = [c for c in all_cases if c.ocp.n_aircraft < 100]
     for name in args.profile:
         if name not in by_name:
             parser.error(f"--profile: no case {name!r}; cases: {', '.join(by_name)}")

@@ -21,21 +21,37 @@ from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
 from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
-from atcctl.control.ocp.sparsity import components, conflict_clusters, near_pairs
+from atcctl.control.ocp.sparsity import (
+    SCREEN_MARGIN_M,
+    components,
+    conflict_clusters,
+    near_pairs,
+)
 from atcctl.control.qp import Qp, QpResult, solve_qp
 from atcctl.model.scenario import SqpMode
 
 ELASTIC_PENALTY = 1e4  # per km (or 10 m/s) of violation, in the scaled cost (order one)
 ARMIJO = 1e-4
+ACTIVE_Z = 1e-6  # relative to the largest: a row with a smaller multiplier is not active
+# The merit's rounding, relative to it: the rollouts' sums put it near 2.5e-13 (two plans 4e-8
+# apart on benchmarks/sqp.py's 50-aircraft case differed by 3.5e-10 in a merit of 1417, the
+# wrong way). Armijo's test allows it, as IPOPT's allows 10 eps |phi|: a Newton step close to
+# the solution predicts a decrease below it, and was rejected by rounding alone.
+MERIT_ROUNDING = 1e-12
 MIN_STEP = 1.0 / 1024
 WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
 LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
-KKT_FALLING = 0.6  # a KKT residual falling by this factor per iteration is converging
+# A KKT residual falling by this factor per iteration is converging. Without the curvature
+# (Clarabel takes no indefinite Hessian) the 10-aircraft benchmark's clusters converged
+# linearly at 0.61 per QP, and at 0.6 two solves were called stalled on the way.
+KKT_FALLING = 0.7
 SCREEN_PASSES = 4  # solves with screened pair rows before one with every row within reach
 CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
@@ -291,8 +307,8 @@ def _solve_screened(
     while True:
         # after SCREEN_PASSES, every row within reach (a guard: each pass covers the pairs its
         # plan violates, so they cannot come back uncovered)
-        screen = near if len(near) <= SCREEN_PASSES else []
-        result = _solve_once(ocp, start, opts, costates, screen)
+        screen = near if len(parts) < SCREEN_PASSES else []
+        result, near = _solve_once(ocp, start, opts, costates, screen)
         parts.append(result)
         if (
             opts.mode is SqpMode.RTI
@@ -300,7 +316,7 @@ def _solve_screened(
             or not _unscreened_conflicts(ocp, near, result.states)
         ):
             break
-        near.append(result.states)
+        near = [*near, result.states]
         start, costates = result.inputs, result.costates
     if len(parts) == 1:
         return result
@@ -352,7 +368,10 @@ def _solve_once(
     opts: SqpOptions,
     costates: Array | None,
     near: Sequence[Array] = (),
-) -> SqpResult:
+) -> tuple[SqpResult, list[Array]]:
+    """One SQP solve, and the plans its pair rows were screened by: ``near`` and those of its
+    iterates that brought a pair without rows within δ + SCREEN_MARGIN_M / 2 (empty ``near``:
+    every pair row within reach, no screening)."""
     start = time.perf_counter()
     start_cpu = time.thread_time()
     inputs = ocp.clip(guess if guess is not None else initial_guess(ocp))
@@ -363,7 +382,9 @@ def _solve_once(
         if costates is not None and costates.shape == shape
         else (ocp.adjoint_costates(inputs, states))
     )
-    builder = QpBuilder(ocp, near)
+    screen = list(near)
+    builder = QpBuilder(ocp, screen)
+    covered = _covered(ocp, screen)
     obj = ocp.objective_scale
     rho = 1.0  # merit penalty, raised to exceed the inequality multipliers
     elastic = False
@@ -403,9 +424,13 @@ def _solve_once(
     # step to a feasible plan with a KKT residual below ``local_kkt``, and after every curved
     # step taken. Far from a solution its multipliers are large and its Hessian indefinite, and
     # the steps it gives run to the input bounds. A curved QP that fails, whose step the model
-    # curves down along or that is CURVED_STEP_RATIO times the last step taken, is replaced by
-    # the convex QP; one whose step the line search rejects costs its iteration. Either way the
-    # local phase starts again only at half the KKT residual it failed at.
+    # curves down along while it is longer than the last step taken, or that is
+    # CURVED_STEP_RATIO times the last step, is replaced by the convex QP; one whose step the
+    # line search rejects costs its iteration. Either way the local phase starts again only at
+    # half the KKT residual it failed at. A curved QP holds the rows the last QP held active as
+    # equalities (_on_active_set): with them all as inequalities the interior point found the
+    # indefinite QP's far solutions, at the input bounds; on crossing traffic that local
+    # phase halved the QPs of most solves that had stalled.
     last: QpResult | None = None  # the last QP's solution (its z: the curvature's multipliers)
     local_phase = False
     local_kkt = LOCAL_KKT
@@ -427,15 +452,23 @@ def _solve_once(
                 kkt = here
                 status = SqpStatus.SOLVED
                 break
-        res = solved(qp)
+        if curved and last is not None and last.z.size == qp.h.size:
+            res = _on_active_set(qp, last, solved)
+        else:
+            res = solved(qp)
+        step = float(np.abs(builder.step_inputs(res.x)).max()) if res.found else np.inf
         if curved and (
             not res.found
-            or float(res.x @ (qp.P @ res.x)) < 0.0
-            or np.abs(builder.step_inputs(res.x)).max() > CURVED_STEP_RATIO * last_step
+            or (float(res.x @ (qp.P @ res.x)) < 0.0 and step > last_step)
+            or step > CURVED_STEP_RATIO * last_step
         ):
             # a backend that cannot take the indefinite Hessian, or a step along which the
-            # model curves down or that is far longer than the last (it is not near a
-            # minimum): the convex QP
+            # model curves down and that is longer than the last, or one far longer than the
+            # last (it is not near a minimum): the convex QP. A shorter step is kept where
+            # the model curves down along it: where the cost is flat (only the terminal
+            # distance, and straight toward the target) the pair's own curvature is all
+            # there is, and without it the convex steps circled a 2-aircraft solution of
+            # the 50's at a KKT residual of 1e-4..3e-3 until the solve stalled.
             curved = False
             local_kkt = 0.5 * kkt  # the last iterate's: try again only closer
             qp, res = qp_at(penalty, None)
@@ -484,10 +517,20 @@ def _solve_once(
             trial = ocp.clip(inputs + t * du)
             trial_states = ocp.rollout(trial)
             phi = merit(trial, trial_states)
-            if phi <= phi0 + ARMIJO * t * min(slope, 0.0):
+            if _armijo(phi, phi0, slope, t):
                 accepted = True
                 break
             t *= 0.5
+        if not accepted and covered is not None:
+            full_states = ocp.rollout(ocp.clip(inputs + du))
+            if _uncovered(ocp, covered, full_states):
+                # The step runs into pairs that the plans screened by kept apart: no row held
+                # it, and no step along it lowers the merit. The same plan's QP again, with
+                # rows for them.
+                screen.append(full_states)
+                builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
+                last, local_phase = None, False
+                continue
         if curved and not accepted:
             local_kkt = 0.5 * kkt
             local_phase = False
@@ -527,6 +570,11 @@ def _solve_once(
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
+        if covered is not None and _uncovered(ocp, covered, states):
+            # the plan now brings a pair near that had no rows: the next QPs have them
+            screen.append(states)
+            builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
+            last, local_phase = None, False
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
         # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step
         # near the solution) or while the KKT residual still falls fast: the merit function is
@@ -542,7 +590,7 @@ def _solve_once(
 
     if status is not SqpStatus.FAILED:
         inputs, states = _polish(ocp, inputs, states, merit)
-    return SqpResult(
+    result = SqpResult(
         status=status,
         inputs=inputs,
         states=states,
@@ -560,6 +608,56 @@ def _solve_once(
         backend=backend,
         costates=lam,
     )
+    return result, screen
+
+
+def _on_active_set(qp: Qp, last: QpResult, solved: Callable[[Qp], QpResult]) -> QpResult:
+    """The QP with the rows that ``last`` held active as equalities (the local phase's EQP:
+    its curvature is that of the Lagrangian on them, which near a solution is positive on
+    their null space, where the whole QP's is not), the result put back on ``qp``'s rows."""
+    z = last.z
+    active = z > ACTIVE_Z * max(1.0, float(z.max(initial=0.0)))
+    if not active.any():
+        return solved(qp)
+    rest = ~active
+    eqp = replace(
+        qp,
+        A=sp.vstack([qp.A, qp.G[active]], format="csc"),
+        b=np.concatenate([qp.b, qp.h[active]]),
+        G=qp.G[rest],
+        h=qp.h[rest],
+    )
+    res = solved(eqp)
+    if not res.found:
+        return res
+    n_eq = qp.A.shape[0]
+    full_z = np.zeros(qp.h.size)
+    full_z[rest] = res.z
+    full_z[active] = np.maximum(res.y[n_eq:], 0.0)
+    return replace(res, y=res.y[:n_eq], z=full_z)
+
+
+def _covered(ocp: Ocp, screen: Sequence[Array]) -> NDArray[np.bool_] | None:
+    """(pairs, N): the pair rows that the plans in ``screen`` give the QP (sparsity.near_pairs),
+    or None when nothing is screened (every pair within reach has rows)."""
+    if not screen or ocp.separation_m is None or ocp.n_aircraft < 2:
+        return None
+    return near_pairs(ocp, screen)
+
+
+def _uncovered(ocp: Ocp, covered: NDArray[np.bool_], states: Array) -> bool:
+    """Whether ``states`` bring a pair within δ + SCREEN_MARGIN_M / 2 at a step that has no
+    row: half the screening margin, so that a plan drifting toward a pair gets its rows before
+    it reaches it."""
+    assert ocp.separation_m is not None
+    close = ocp.pair_distances(states) <= ocp.separation_m + 0.5 * SCREEN_MARGIN_M
+    return bool(np.any(close & ~covered))
+
+
+def _armijo(phi: float, phi0: float, slope: float, t: float) -> bool:
+    """Armijo's sufficient decrease at step ``t`` from ``phi0`` along ``slope``, to within the
+    merit's rounding."""
+    return phi <= phi0 + ARMIJO * t * min(slope, 0.0) + MERIT_ROUNDING * (1.0 + abs(phi0))
 
 
 def _polish(

@@ -36,7 +36,14 @@ from atcctl.control.ocp.sparsity import (
 from atcctl.control.qp import Qp
 from atcctl.model import dynamics
 
-INPUT_REGULARIZATION = 1e-9  # on the scaled input steps, for a strictly convex QP
+# A proximal weight on the scaled input steps: it keeps the QP strictly convex and, where the
+# cost is flat (only the terminal distance: many input sequences reach the same point), picks
+# the step nearest the plan instead of one the interior point wanders to across the flat set.
+# It does not move the solution (a step, not an input, is weighted). At 1e-9 the crossing
+# traffic of benchmarks/sqp.py oscillated at KKT residuals of 1e-4..1e-1 until its solves
+# stalled. With the local phase's active set (sqp._on_active_set), 1e-4 and 3e-4 left 3 of
+# its 20 solves unsolved and 1e-3 6 (its steps then crept along a flat descent).
+INPUT_REGULARIZATION = 3e-4
 
 
 class QpBuilder:
