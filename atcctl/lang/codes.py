@@ -74,7 +74,9 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         "unknown-block",
         _E,
         "an unknown block kind",
-        "Top-level blocks are `scenario`, `aircraft`, `forbidden`, `layer` and `controller`.",
+        "Top-level blocks are `scenario`, `aircraft`, `forbidden`, `layer` and `controller`, "
+        "and the generators `encounter`, `circle` and `traffic` (docs/language.md, 'Generated "
+        "scenarios'), which compile to aircraft and forbidden areas.",
     ),
     CodeInfo(
         "E102",
@@ -130,7 +132,9 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         _E,
         "a required setting is missing",
         "Aircraft need position, heading, speed and destination; forbidden areas center "
-        "and radius; layers period, speed and turn; setpoints a radius.",
+        "and radius; layers period, speed and turn; setpoints a radius. Generators: an "
+        "encounter needs angle, speed and time_to_conflict; a circle aircraft, radius and "
+        "speed; traffic aircraft, radius and speed, and its areas block count and radius.",
     ),
     CodeInfo(
         "E109",
@@ -138,7 +142,9 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         _E,
         "two blocks of one kind share a name",
         "Names identify aircraft, areas, layers and controllers in logs and references, so "
-        "they must be unique within their kind.",
+        "they must be unique within their kind. A generator names what it makes after itself "
+        "(circle ring makes ring1, ring2, …; traffic sector's areas are sector_area1, …), and "
+        "those names must not be taken either.",
     ),
     CodeInfo(
         "E110",
@@ -215,5 +221,31 @@ LANG_CODES: tuple[CodeInfo, ...] = (
         "A layer gives `horizon N` or `lookahead T` (N = T / period, which must divide "
         "exactly), not both. Only a bi-level controller's local layer may omit both: it "
         "then gets the smallest horizon that reaches the last setpoint (eq. 13).",
+    ),
+    CodeInfo(
+        "E119",
+        "generator-impossible",
+        _E,
+        "a generator block asks for what no placement can give",
+        "An `encounter`, `circle` or `traffic` block whose settings cannot all hold: more "
+        "traffic aircraft than fit on the sector's boundary at the spacing (n points at least "
+        "s apart fit on a circle of radius R while 2·R·sin(π/n) ≥ s: the message gives the "
+        "count, spacing or radius that would fit), two encounter aircraft on the same heading "
+        "at the same speed (they never converge: give another angle, or a speed range for an "
+        "overtake), an encounter `offset` with more than two aircraft (it is the closest "
+        "approach of a pair), forbidden areas larger than the sector, or traffic with both "
+        "`entry` and `interval`. Change the setting the message points at.",
+    ),
+    CodeInfo(
+        "E120",
+        "generator-placement",
+        _E,
+        "a traffic block's random draws found no placement",
+        "`traffic` places its aircraft one after another, each drawn until it keeps the "
+        "spacing from those placed before it, and its forbidden areas likewise; after 2,048 "
+        "draws for one aircraft or area it gives up. Random placement fills only about three "
+        "quarters of what fits evenly spaced, so a request near that limit can fail for one "
+        "seed and not another. Try another seed, or ask for fewer aircraft (or areas), a "
+        "smaller spacing or a larger sector.",
     ),
 )

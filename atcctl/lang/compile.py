@@ -21,11 +21,13 @@ from atcctl.diagnostics import Diagnostic, Span, capped, did_you_mean, sort_key
 from atcctl.lang import ast
 from atcctl.lang.blocks import aircraft, forbidden, layers, scenario_settings
 from atcctl.lang.controllers import controller
+from atcctl.lang.generators import generator
 from atcctl.lang.parser import ParseResult, parse
-from atcctl.lang.schema import BLOCK_EXAMPLES, BLOCK_KINDS
+from atcctl.lang.schema import BLOCK_EXAMPLES, BLOCK_KINDS, GENERATOR_KINDS
 from atcctl.lang.settings import Collector
+from atcctl.model.generators import Generated
 from atcctl.model.overrides import Override
-from atcctl.model.scenario import Scenario
+from atcctl.model.scenario import Aircraft, ForbiddenArea, Scenario, Settings
 
 
 @dataclass
@@ -73,16 +75,17 @@ def _compile(path: str, source: str, parsed: ParseResult, c: Collector) -> Scena
                 block.kind_span,
                 f"did you mean '{guess}'?"
                 if guess
-                else "blocks are scenario, aircraft, forbidden, layer and controller",
+                else "blocks are scenario, aircraft, forbidden, layer and controller, and the "
+                "generators encounter, circle and traffic",
             )
             continue
         if _header_ok(c, block):
             by_kind[block.kind].append(block)
 
-    # Built in this order so that controllers can see the layers and the aircraft count.
+    # Built in this order so that controllers can see the layers and the aircraft count, and
+    # generators the scenario's separation.
     settings = scenario_settings(c, by_kind["scenario"])
-    planes = tuple(a for a in (aircraft(c, b) for b in _unique(c, by_kind["aircraft"])) if a)
-    areas = tuple(f for f in (forbidden(c, b) for b in _unique(c, by_kind["forbidden"])) if f)
+    planes, areas, generations = _aircraft_and_areas(c, by_kind, parsed.blocks, settings)
     defs = layers(c, _unique(c, by_kind["layer"]), parsed.broken)
     controllers = tuple(
         k
@@ -99,7 +102,70 @@ def _compile(path: str, source: str, parsed: ParseResult, c: Collector) -> Scena
         forbidden=areas,
         layers=tuple(defs.values()),
         controllers=controllers,
+        generators=generations,
     )
+
+
+Declared = tuple[tuple[Aircraft, ...], tuple[ForbiddenArea, ...]]
+
+
+def _aircraft_and_areas(
+    c: Collector,
+    by_kind: dict[str, list[ast.Block]],
+    blocks: Sequence[ast.Block],
+    settings: Settings,
+) -> tuple[tuple[Aircraft, ...], tuple[ForbiddenArea, ...], tuple[Generated, ...]]:
+    """The aircraft and forbidden areas in the order of their blocks in the file, a generator's
+    where the generator is (as ``atcctl expand`` writes them out), and the generators."""
+    declared: dict[int, Declared] = {}  # by the id of the block
+    for b in _unique(c, by_kind["aircraft"]):
+        plane = aircraft(c, b)
+        if plane is not None:
+            declared[id(b)] = ((plane,), ())
+    for b in _unique(c, by_kind["forbidden"]):
+        area = forbidden(c, b)
+        if area is not None:
+            declared[id(b)] = ((), (area,))
+    made: dict[int, Generated] = {}
+    for kind in GENERATOR_KINDS:
+        for b in _unique(c, by_kind[kind]):
+            g = generator(c, b, settings)
+            if g is not None:
+                made[id(b)] = g
+                declared[id(b)] = (g.aircraft, g.forbidden)
+    in_order = [declared[id(b)] for b in blocks if id(b) in declared]
+    planes = tuple(a for group, _ in in_order for a in group)
+    areas = tuple(f for _, group in in_order for f in group)
+    generations = tuple(made[id(b)] for b in blocks if id(b) in made)
+    _check_generated_names(c, generations, planes, areas)
+    return planes, areas, generations
+
+
+def _check_generated_names(
+    c: Collector,
+    generated: Sequence[Generated],
+    planes: Sequence[Aircraft],
+    areas: Sequence[ForbiddenArea],
+) -> None:
+    """A generated aircraft or area whose name another one has (E109, at the generator)."""
+    for g in generated:
+        for kind, made, everything in (
+            ("aircraft", g.aircraft, planes),
+            ("forbidden area", g.forbidden, areas),
+        ):
+            own = {id(one) for one in made}
+            names = {one.name for one in made}
+            other = next((x for x in everything if x.name in names and id(x) not in own), None)
+            if other is None:
+                continue
+            where = f" (at line {other.span.line})" if other.span is not None else ""
+            c.error(
+                "E109",
+                f"{g.spec.kind} {g.spec.name} makes {kind} '{other.name}', a name already "
+                f"taken{where}",
+                g.spec.span,
+                f"rename {g.spec.kind} {g.spec.name} or the other {kind}: names must be unique",
+            )
 
 
 def _header_ok(c: Collector, block: ast.Block) -> bool:

@@ -371,8 +371,8 @@ def _expected_block(tok: Token, path: str) -> Diagnostic:
     return Diagnostic(
         "E001",
         Severity.ERROR,
-        f"expected a block (scenario, aircraft, forbidden, layer or controller), "
-        f"found {_describe(tok)}",
+        "expected a block (scenario, aircraft, forbidden, layer, controller, encounter, circle or "
+        f"traffic), found {_describe(tok)}",
         _span(tok, path),
         "top-level blocks are written KIND NAME { settings }, e.g. " + BLOCK_EXAMPLES["aircraft"],
     )

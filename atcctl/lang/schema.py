@@ -19,6 +19,7 @@ class ValueKind(Enum):
     VECTOR = "a vector such as (0, 0) km"
     RANGE = "a range such as 180 .. 220 m/s or ±0.5 deg/s"
     COUNT = "a whole number"
+    WHOLE = "a whole number, 0 or more"
     NUMBER = "a number"
     BOOL = "on or off"
     SWITCH = "on, off or a length"
@@ -122,6 +123,39 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("max_iterations", ValueKind.COUNT, "max_iterations 30"),
         Key("qp", ValueKind.WORD, "qp clarabel"),
     ),
+    # The generators (atcctl/lang/generators.py): blocks that compile to ordinary aircraft (and
+    # forbidden areas), docs/language.md "Generated scenarios".
+    "encounter": _keys(
+        Key("aircraft", ValueKind.COUNT, "aircraft 2"),
+        Key("angle", _Q, "angle 90 deg", _A, required=True),
+        Key("speed", _R, "speed 200 m/s", Dimension.SPEED, required=True),
+        Key("time_to_conflict", _Q, "time_to_conflict 10 min", _T, required=True),
+        Key("offset", _Q, "offset 0 nm", _L),
+        Key("center", _V, "center (0, 0) km", _L),
+        Key("heading", _Q, "heading 90 deg", _A),
+    ),
+    "circle": _keys(
+        Key("aircraft", ValueKind.COUNT, "aircraft 8", required=True),
+        Key("radius", _Q, "radius 100 km", _L, required=True),
+        Key("speed", _Q, "speed 200 m/s", Dimension.SPEED, required=True),
+        Key("center", _V, "center (0, 0) km", _L),
+        Key("heading", _Q, "heading 90 deg", _A),
+    ),
+    "traffic": _keys(
+        Key("aircraft", ValueKind.COUNT, "aircraft 10", required=True),
+        Key("radius", _Q, "radius 150 km", _L, required=True),
+        Key("speed", _R, "speed 190 .. 210 m/s", Dimension.SPEED, required=True),
+        Key("seed", ValueKind.WHOLE, "seed 3"),
+        Key("spacing", _Q, "spacing 10 nm", _L),
+        Key("entry", _R, "entry 0 .. 20 min", _T),
+        Key("interval", _Q, "interval 2 min", _T),
+        Key("center", _V, "center (0, 0) km", _L),
+        Key("areas", ValueKind.BLOCK, "areas { count 3  radius 10 .. 30 km }", block="areas"),
+    ),
+    "areas": _keys(
+        Key("count", ValueKind.WHOLE, "count 3", required=True),
+        Key("radius", _R, "radius 10 .. 30 km", _L, required=True),
+    ),
     "controller": _keys(
         Key("layer", ValueKind.REF, "layer accurate"),
         Key("global", ValueKind.REF, "global rough"),
@@ -137,7 +171,9 @@ SCHEMAS: dict[str, dict[str, Key]] = {
     ),
 }
 
-BLOCK_KINDS = ("scenario", "aircraft", "forbidden", "layer", "controller")
+GENERATOR_KINDS = ("encounter", "circle", "traffic")
+
+BLOCK_KINDS = ("scenario", "aircraft", "forbidden", "layer", "controller", *GENERATOR_KINDS)
 
 ALL_KEYS: frozenset[str] = frozenset(k for schema in SCHEMAS.values() for k in schema)
 
@@ -148,4 +184,7 @@ BLOCK_EXAMPLES = {
     "forbidden": "forbidden F1 { center (50, 0) km  radius 10 km }",
     "layer": "layer rough { period 60 s  horizon 8  speed 200 m/s  turn ±0.5 deg/s }",
     "controller": "controller blc { global rough  local detailed  setpoints { radius 2 km } }",
+    "encounter": "encounter pair { angle 90 deg  speed 200 m/s  time_to_conflict 10 min }",
+    "circle": "circle ring { aircraft 8  radius 100 km  speed 200 m/s }",
+    "traffic": "traffic sector { aircraft 10  radius 150 km  speed 200 m/s  seed 1 }",
 }

@@ -168,6 +168,24 @@ class Values:
             return None
         return int(num.value)
 
+    def whole(self, key: str) -> int | None:
+        """A whole number, 0 or more (a seed, a count that may be none)."""
+        found = self._read(key, ValueKind.WHOLE, ast.Number)
+        num = None if found is None else self._plain_number(*found)
+        if found is None or num is None:
+            return None
+        if not float(num.value).is_integer() or num.value < 0 or num.value > MAX_COUNT:
+            self.report.error(
+                "E112",
+                f"'{key}' in {self.owner} must be a whole number from 0"
+                + (f" to {MAX_COUNT:,}" if num.value > MAX_COUNT else "")
+                + f", found {num.text}",
+                num.span,
+                f"e.g. {found[0].example}",
+            )
+            return None
+        return int(num.value)
+
     def number(self, key: str, bound: Bound = Bound.ANY) -> float | None:
         """A number without a unit."""
         found = self._read(key, ValueKind.NUMBER, ast.Number)

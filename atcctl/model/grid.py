@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from atcctl.diagnostics import did_you_mean
 from atcctl.model.overrides import Override
 from atcctl.model.results import ResultDocument
-from atcctl.model.scenario import Scenario
+from atcctl.model.scenario import Aircraft, ForbiddenArea, Scenario
 
 REFERENCE = "sl-ac"  # the controller eq. 29 compares every point with
 
@@ -22,7 +22,7 @@ class SweepError(Exception):
 
 @dataclass(frozen=True)
 class Axis:
-    name: str  # the block: a layer, controller, aircraft or forbidden area
+    name: str  # the block: a layer, controller, aircraft, forbidden area or generator
     keys: tuple[str, ...]  # the setting's path in it
     values: tuple[str, ...]
 
@@ -70,10 +70,22 @@ def parse_axes(texts: Sequence[str]) -> list[Axis]:
 
 
 def check_names(axes: Iterable[Axis], scenario: Scenario) -> None:
-    """Each axis names a block of ``scenario``: a layer, controller, aircraft or forbidden area."""
+    """Each axis names a block of ``scenario``: a layer, controller, aircraft, forbidden area or
+    generator; not an aircraft or area a generator made, which has no block to set."""
+    made = {id(one): g.spec for g in scenario.generators for one in (*g.aircraft, *g.forbidden)}
+    declared: list[Aircraft | ForbiddenArea] = [*scenario.aircraft, *scenario.forbidden]
+    by_name = {one.name: made[id(one)] for one in declared if id(one) in made}
     names = {b.name for b in scenario.layers} | {c.name for c in scenario.controllers}
-    names |= {a.name for a in scenario.aircraft} | {f.name for f in scenario.forbidden}
+    names |= {one.name for one in declared if id(one) not in made}
+    names |= {g.spec.name for g in scenario.generators}
     for axis in axes:
+        spec = by_name.get(axis.name)
+        if spec is not None and axis.name not in names:
+            raise SweepError(
+                f"--set {axis.label}: {axis.name} is made by {spec.kind} {spec.name}, which has "
+                f"the settings: set {spec.name}.KEY (e.g. {spec.name}.speed), or write the "
+                f"aircraft out with atcctl expand"
+            )
         if axis.name not in names:
             guess = did_you_mean(axis.name, names)
             raise SweepError(

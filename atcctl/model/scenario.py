@@ -12,8 +12,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 from atcctl.diagnostics import Span
+
+if TYPE_CHECKING:
+    from atcctl.model.generators import Generated
 
 _NO_SPANS: Mapping[str, Span] = MappingProxyType({})
 
@@ -279,6 +283,9 @@ class Scenario:
     forbidden: tuple[ForbiddenArea, ...]
     layers: tuple[LayerDef, ...]
     controllers: tuple[Controller, ...]
+    # the generator blocks (encounter, circle, traffic) and what each made; their aircraft and
+    # areas are in ``aircraft`` and ``forbidden`` too, in the order of the file's blocks
+    generators: tuple[Generated, ...] = ()
 
     @property
     def title(self) -> str:
