@@ -1,9 +1,9 @@
 """The ``atcctl`` command line: the commands, their options and their help, and nothing else.
 
-Each command hands its work to the module that does it (cli_lint, cli_run, cli_sweep), imported
-only when the command runs: ``atcctl --help`` and ``atcctl lint`` never load numpy, scipy, the
-QP stack or matplotlib (docs/architecture.md, "Start-up"). Only the cli modules print or choose
-exit codes.
+Each command hands its work to the module that does it (cli_lint, cli_run, cli_sweep,
+cli_expand), imported only when the command runs: ``atcctl --help`` and ``atcctl lint`` never
+load numpy, scipy, the QP stack or matplotlib (docs/architecture.md, "Start-up"). Only the cli
+modules print or choose exit codes.
 """
 
 from __future__ import annotations
@@ -212,6 +212,33 @@ def sweep_command(
     from atcctl.cli_sweep import sweep_grid
 
     sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat, workers)
+
+
+@app.command("expand")
+def expand_command(
+    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to expand.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write it here (default: print it).")
+    ] = None,
+    settings: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="NAME.KEY=VALUE",
+            help="NAME.KEY=VALUE of a generator block, as for sweep but one value (repeatable): "
+            "freezes one point of a sweep, e.g. --set sector.seed=3.",
+        ),
+    ] = None,
+) -> None:
+    """Print the scenario with its generator blocks (encounter, circle, traffic) replaced by the
+    plain aircraft and forbidden blocks they make, each number exact: the expanded file runs
+    as the original does, and can be frozen and shared.
+
+    Exit status: 0 when it is written, 1 when the file has errors, 2 for usage errors.
+    """
+    from atcctl.cli_expand import expand_file
+
+    expand_file(file, out, settings or [])
 
 
 @app.command("plot")
