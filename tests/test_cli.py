@@ -22,7 +22,7 @@ CORPUS = Path(__file__).parent / "corpus"
 def test_examples_lint_clean() -> None:
     result = runner.invoke(app, ["lint", *map(str, sorted(EXAMPLES.glob("*.atc")))])
     assert result.exit_code == 0, result.output
-    assert "7 files checked: 0 errors" in result.output
+    assert "10 files checked: 0 errors" in result.output
 
 
 def test_errors_exit_1_and_render_like_rustc() -> None:
@@ -230,7 +230,14 @@ HEAVY = {"numpy", "scipy", "qpsolvers", "piqp", "clarabel", "matplotlib", "mcap"
 
 
 @pytest.mark.parametrize(
-    "args", [("--help",), ("lint", str(EXAMPLES / "head_on.atc")), ("lint", "--explain", "W230")]
+    "args",
+    [
+        ("--help",),
+        ("lint", str(EXAMPLES / "head_on.atc")),
+        ("lint", "--explain", "W230"),
+        # encounters and circles are closed-form geometry; only random traffic needs numpy
+        ("lint", str(EXAMPLES / "encounter.atc"), str(EXAMPLES / "circle.atc")),
+    ],
 )
 def test_help_and_lint_load_neither_numpy_nor_the_solver(args: tuple[str, ...]) -> None:
     loaded = modules_after(*args)

@@ -226,7 +226,7 @@ def test_pieces_reassemble() -> None:
 
 
 def test_example_sources_exist() -> None:
-    assert len(SOURCES) == 7 and all(Path(EXAMPLES).exists() for _ in SOURCES)
+    assert len(SOURCES) == 10 and all(Path(EXAMPLES).exists() for _ in SOURCES)
 
 
 def test_every_number_of_every_example_made_huge_never_raises() -> None:
