@@ -5,6 +5,7 @@ impossible requests are diagnostics at the setting to change."""
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -13,12 +14,14 @@ import pytest
 from atcctl.check import check_source
 from atcctl.diagnostics import Diagnostic
 from atcctl.lang.compile import compile_source
+from atcctl.lang.schema import GENERATOR_KINDS
 from atcctl.lint.structure import MAX_AIRCRAFT
 from atcctl.model.generators import MAX_GENERATED, Traffic, aircraft_names, area_names
 from atcctl.model.grid import SweepError, check_names, parse_axes
 from atcctl.model.overrides import Override
 from atcctl.model.scenario import Aircraft, Scenario, Vec2
 from atcctl.model.traffic import EXIT_SPREAD, fits_on_boundary
+from tests.conftest import ROOT
 
 DEG = math.pi / 180
 NM = 1852.0
@@ -413,3 +416,14 @@ def test_generated_aircraft_meet_the_design_rules_like_written_ones() -> None:
     )
     close = [d for d in report.diagnostics if d.code == "W206"]
     assert close and all(where(d)[1:] == (1, 8) for d in close)
+
+
+@pytest.mark.parametrize("doc", ["README.md", "docs/language.md"])
+def test_the_generator_examples_of_the_docs_compile(doc: str) -> None:
+    text = (ROOT / doc).read_text(encoding="utf-8")
+    blocks = [
+        b for b in re.findall(r"```\n(.*?)```", text, re.S) if b.split()[0] in GENERATOR_KINDS
+    ]
+    assert blocks, doc
+    for block in blocks:
+        assert compiled(block).generators
