@@ -209,11 +209,8 @@ def encounter(spec: Encounter) -> Generated | Refusal:
 
 
 def _formation(spec: Encounter, i: int, j: int) -> Refusal:
-    apart = (
-        f"angle {_deg(spec.angle_rad)}"
-        if j - i == 1
-        else (f"{j - i} × angle {_deg(spec.angle_rad)} between them")
-    )
+    angle = f"angle {_deg(spec.angle_rad)}"
+    apart = angle if j - i == 1 else f"{j - i} × {angle} between them"
     return Refusal(
         "E119",
         "angle",
