@@ -101,11 +101,33 @@ class SeparationLoss(_Interval):
 
 @dataclass(frozen=True)
 class AircraftMetrics:
+    """One aircraft's figures on its flown path. ``direct_m`` and ``direct_s`` are the direct
+    flight it is judged against: the straight line from its start to its arrival circle, at its
+    initial speed; ``arrival_path_m`` the path it flew up to the instant it arrived (the plant
+    flies on to the end of that step). None in logs written before they were measured."""
+
     name: str
     path_length_m: float
     final_distance_m: float
     arrival_time_s: float | None  # None: not arrived
     fuel_kg: float
+    direct_m: float | None = None
+    direct_s: float | None = None
+    arrival_path_m: float | None = None  # None: not arrived
+
+    @property
+    def extra_path_m(self) -> float | None:
+        """The path flown to the arrival beyond the direct one, for an aircraft that arrived."""
+        if self.arrival_path_m is None or self.direct_m is None:
+            return None
+        return self.arrival_path_m - self.direct_m
+
+    @property
+    def delay_s(self) -> float | None:
+        """The arrival after the direct flight's, for an aircraft that arrived."""
+        if self.arrival_time_s is None or self.direct_s is None:
+            return None
+        return self.arrival_time_s - self.direct_s
 
     def to_json(self) -> Json:
         return {
@@ -114,17 +136,27 @@ class AircraftMetrics:
             "final_distance_m": self.final_distance_m,
             "arrival_time_s": self.arrival_time_s,
             "fuel_kg": self.fuel_kg,
+            "direct_m": self.direct_m,
+            "direct_s": self.direct_s,
+            "arrival_path_m": self.arrival_path_m,
+            "extra_path_m": self.extra_path_m,
+            "delay_s": self.delay_s,
         }
 
     @classmethod
     def from_json(cls, doc: Any) -> AircraftMetrics:
         what = "an aircraft's metrics"
+        # direct_m and direct_s came later: a log written before them has neither
+        later = isinstance(doc, dict) and "direct_m" in doc
         return cls(
             F.text(doc, "name", what),
             F.number(doc, "path_length_m", what, nullable=True),
             F.number(doc, "final_distance_m", what, nullable=True),
             F.optional_number(doc, "arrival_time_s", what),
             F.number(doc, "fuel_kg", what, nullable=True),
+            F.optional_number(doc, "direct_m", what) if later else None,
+            F.optional_number(doc, "direct_s", what) if later else None,
+            F.optional_number(doc, "arrival_path_m", what) if later else None,
         )
 
 
@@ -337,9 +369,13 @@ class RunMetrics:
     aircraft: tuple[AircraftMetrics, ...]
     compute: Compute
     interrupted: bool = False
+    # the pairs that would lose separation if nobody acted (straight flights to the destinations
+    # at the initial speeds: sim.metrics.conflicts); None in logs written before they were
+    conflicts: tuple[tuple[str, str], ...] | None = None
 
     def to_json(self) -> Json:
         return {
+            "conflicts": None if self.conflicts is None else [list(p) for p in self.conflicts],
             "simulated_s": self.simulated_s,
             "max_intrusion_m": self.max_intrusion_m,
             "intrusions": [i.to_json() for i in self.intrusions],
@@ -362,7 +398,22 @@ class RunMetrics:
             aircraft=tuple(AircraftMetrics.from_json(x) for x in F.items(doc, "aircraft", what)),
             compute=Compute.from_json(F.field(doc, "compute", what)),
             interrupted=F.flag(doc, "interrupted", what),
+            conflicts=_conflicts(doc, what),
         )
+
+
+def _conflicts(doc: Any, what: str) -> tuple[tuple[str, str], ...] | None:
+    """The ``conflicts`` of a metrics record: absent or null in logs written before them."""
+    if not isinstance(doc, dict) or doc.get("conflicts") is None:
+        return None
+    out = []
+    for pair in F.items(doc, "conflicts", what):
+        if not (
+            isinstance(pair, list) and len(pair) == 2 and all(isinstance(n, str) for n in pair)
+        ):
+            raise RecordError(f"{what}: conflicts: expected pairs of names, found {pair!r}")
+        out.append((pair[0], pair[1]))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

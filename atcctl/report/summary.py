@@ -13,7 +13,7 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
-from atcctl.model.results import Compute, ResultDocument
+from atcctl.model.results import Compute, ResultDocument, RunMetrics
 
 __all__ = ["compare_table", "run_summary"]
 
@@ -26,6 +26,28 @@ def _s(s: float | None) -> str:
     if s is None or math.isnan(s):  # NaN: not measured (a log from before CPU time was)
         return "—"
     return f"{s * 1000:.1f} ms" if s < 1 else f"{s:.2f} s"
+
+
+def _extra(m: float | None, direct: float | None) -> str:
+    """Extra path: km and the percentage of the direct flight."""
+    if m is None or direct is None:
+        return "—"
+    share = f" ({100 * m / direct:+.1f} %)" if direct > 0 else ""
+    return f"{m / 1000:.3f} km{share}"
+
+
+def _delay(s: float | None) -> str:
+    return "—" if s is None else f"{s:+.0f} s"
+
+
+def _summed(values: Sequence[float | None]) -> float | None:
+    """The sum over the aircraft that have the figure (arrived), None when none has."""
+    known = [v for v in values if v is not None]
+    return sum(known) if known else None
+
+
+def _conflicts(m: RunMetrics) -> str:
+    return "—" if m.conflicts is None else str(len(m.conflicts))
 
 
 def _s_spread(doc: ResultDocument, figure: Callable[[Compute], float]) -> str:
@@ -81,19 +103,30 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
     if doc.interrupted:
         head.append(f"  — interrupted at {m.simulated_s:.0f} s", style="bold yellow")
     aircraft = Table(title="aircraft", title_justify="left")
-    for col in ("aircraft", "path length", "final distance", "arrival", "fuel"):
+    for col in (
+        "aircraft",
+        "path length",
+        "extra path",
+        "final distance",
+        "arrival",
+        "delay",
+        "fuel",
+    ):
         aircraft.add_column(col, justify="left" if col == "aircraft" else "right")
     for a in m.aircraft:
         aircraft.add_row(
             a.name,
             _km(a.path_length_m),
+            _extra(a.extra_path_m, a.direct_m),
             _km(a.final_distance_m),
             _time(a.arrival_time_s),
+            _delay(a.delay_s),
             f"{a.fuel_kg:,.0f} kg",
         )
     safety = Table(title="safety", title_justify="left", show_header=False)
     safety.add_column("what")
     safety.add_column("value", justify="right")
+    safety.add_row("conflicts if nobody acted (pairs)", _conflicts(m))
     safety.add_row("largest intrusion into a forbidden area", _km(m.max_intrusion_m))
     safety.add_row("smallest separation", _km(m.min_separation_m))
     safety.add_row("loss-of-separation intervals", str(len(m.los_events)))
@@ -162,10 +195,22 @@ def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
         table.add_row(label, *values)
 
     row("ran", ["interrupted" if r.interrupted else "to the end" for r in results])
+    row("conflicts if nobody acted", [_conflicts(m) for m in metrics])
     row("largest intrusion", [_km(m.max_intrusion_m) for m in metrics])
     row("smallest separation", [_km(m.min_separation_m) for m in metrics])
     row("loss-of-separation intervals", [str(len(m.los_events)) for m in metrics])
     row("path length (sum)", [_km(sum(a.path_length_m for a in m.aircraft)) for m in metrics])
+    row(
+        "extra path (sum, arrived)",
+        [
+            _extra(
+                _summed([a.extra_path_m for a in m.aircraft]),
+                _summed([a.direct_m for a in m.aircraft if a.extra_path_m is not None]),
+            )
+            for m in metrics
+        ],
+    )
+    row("delay (sum, arrived)", [_delay(_summed([a.delay_s for a in m.aircraft])) for m in metrics])
     row(
         "arrived",
         [

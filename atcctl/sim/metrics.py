@@ -120,10 +120,49 @@ def arrival_s(path: PlantPath, j: int, destination: Array, radius_m: float, t_ms
     return float(rel.start_s[within.rows[0]] + within.entry[0])
 
 
+def direct_flights(scenario: Scenario) -> tuple[Array, Array]:
+    """Each aircraft's direct flight (m, s): the straight line from its start to its arrival
+    circle, flown at its initial speed. What the extra path and the delay are against, and the
+    flights that decide the conflicts."""
+    start = np.array([[a.position.x, a.position.y] for a in scenario.aircraft])
+    end = np.array([[a.destination.x, a.destination.y] for a in scenario.aircraft])
+    speed = np.array([a.speed_mps for a in scenario.aircraft])
+    length = np.maximum(np.linalg.norm(end - start, axis=1) - scenario.settings.arrival_m, 0.0)
+    return length, length / speed
+
+
+def conflicts(scenario: Scenario) -> tuple[tuple[str, str], ...]:
+    """The pairs that would lose separation if nobody acted: on their direct flights (each
+    until it reaches its arrival circle, within the scenario's duration), closer than δ at
+    their closest approach."""
+    n = len(scenario.aircraft)
+    if n < 2:
+        return ()
+    _, flight_s = direct_flights(scenario)
+    start = np.array([[a.position.x, a.position.y] for a in scenario.aircraft])
+    end = np.array([[a.destination.x, a.destination.y] for a in scenario.aircraft])
+    speed = np.array([a.speed_mps for a in scenario.aircraft])
+    toward = end - start
+    velocity = speed[:, None] * toward / np.maximum(np.linalg.norm(toward, axis=1), 1e-9)[:, None]
+    i, j = np.triu_indices(n, 1)
+    together = np.minimum(
+        np.minimum(flight_s[i], flight_s[j]), scenario.settings.duration_cap_ms / 1000.0
+    )
+    r = start[i] - start[j]
+    w = velocity[i] - velocity[j]
+    ww = np.sum(w * w, axis=1)
+    t = np.clip(-np.sum(r * w, axis=1) / np.where(ww > 0, ww, 1.0), 0.0, together)
+    closest = np.linalg.norm(r + w * t[:, None], axis=1)
+    names = [a.name for a in scenario.aircraft]
+    hit = np.flatnonzero(closest < scenario.settings.separation_m - BOUNDARY_M)
+    return tuple((names[i[p]], names[j[p]]) for p in hit)
+
+
 def aircraft_metrics(
     path: PlantPath, scenario: Scenario, arrival_ms: Sequence[int | None]
 ) -> list[AircraftMetrics]:
     out = []
+    direct_m, direct_s = direct_flights(scenario)
     for j, a in enumerate(scenario.aircraft):
         k = _steps(path, j)
         dt = (path.times_ms[k + 1] - path.times_ms[k]) / 1000.0
@@ -140,10 +179,27 @@ def aircraft_metrics(
             fuel = float(fuel_burned_kg(times, path.states[present, j, 2], accel))
         arrived = arrival_ms[j]
         arrival = None
+        to_arrival = None
         if arrived is not None:
             destination = np.array([a.destination.x, a.destination.y])
             arrival = arrival_s(path, j, destination, scenario.settings.arrival_m, arrived)
-        out.append(AircraftMetrics(a.name, length, final, arrival, fuel))
+            # the path up to the arrival instant, without what the last plant step flew on
+            # inside the arrival circle (up to v·step: 1 km at 200 m/s and 5 s)
+            t0 = path.times_ms[k] / 1000.0
+            tau = np.clip(arrival - t0, 0.0, dt)
+            to_arrival = float(np.sum(v * tau + 0.5 * alpha * tau**2))
+        out.append(
+            AircraftMetrics(
+                a.name,
+                length,
+                final,
+                arrival,
+                fuel,
+                float(direct_m[j]),
+                float(direct_s[j]),
+                to_arrival,
+            )
+        )
     return out
 
 
@@ -168,4 +224,5 @@ def run_metrics(
         aircraft=tuple(aircraft_metrics(path, scenario, arrival_ms)),
         compute=Compute.of(layers, solves),
         interrupted=interrupted,
+        conflicts=conflicts(scenario),
     )

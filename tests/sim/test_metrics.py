@@ -20,6 +20,7 @@ from atcctl.sim.metrics import (
     BOUNDARY_M,
     PlantPath,
     aircraft_metrics,
+    conflicts,
     intrusions,
     run_metrics,
     separation_losses,
@@ -483,3 +484,82 @@ def test_flown_paths_agree_with_brute_force(
         assert len(metrics.los_events) == 3 and len(metrics.intrusions) == 8
     else:
         assert all(m.arrival_time_s is not None for m in metrics.aircraft)
+
+
+# --- ATC metrics: extra path, delay, conflicts ----------------------------------------------
+
+
+def dogleg(times_s: Array) -> tuple[Array, Array]:
+    """From (0, 0): 50 s at 60°, 50 s at 120° (back on y = 0 at x = 20·sin 60° km), then east,
+    all at 200 m/s; each leg straight, the heading changing at a sample."""
+    legs = [(0.0, 60 * DEG), (50.0, 120 * DEG), (100.0, EAST)]  # (from s, heading)
+    states = np.zeros((times_s.size, 4))
+    x = y = 0.0
+    for k, t in enumerate(times_s):
+        heading = next(h for s, h in reversed(legs) if t >= s)
+        if k:
+            dt = t - times_s[k - 1]
+            prev = states[k - 1, 3]
+            x, y = x + 200.0 * dt * math.sin(prev), y + 200.0 * dt * math.cos(prev)
+        states[k] = (x, y, 200.0, heading)
+    return states, np.zeros((times_s.size, 2))
+
+
+def test_extra_path_and_delay_of_a_dogleg_against_the_direct_flight() -> None:
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 60 deg  speed 200 m/s  destination (30, 0) km }"
+    )
+    times_ms = np.arange(0, 145_001, 5000, dtype=np.int64)
+    states, inputs = dogleg(times_ms / 1000.0)
+    inside = np.hypot(states[:, 0] - 30_000.0, states[:, 1]) <= 5000.0
+    first = int(np.argmax(inside))  # the plant's arrival sample, after which it is absent
+    states[first + 1 :], inputs[first + 1 :] = np.nan, np.nan
+    path = path_of(times_ms, ["AC1"], (states, inputs))
+    (m,) = aircraft_metrics(path, scenario, [int(times_ms[first])])
+    legs_x = 20_000.0 * math.sin(60 * DEG)  # 17.32 km east after the dogleg
+    arrival = 100.0 + (25_000.0 - legs_x) / 200.0  # crossing x = 25 km on the last leg
+    assert m.arrival_time_s == pytest.approx(arrival, abs=US)
+    assert m.direct_m == pytest.approx(25_000.0, rel=1e-12)
+    assert m.direct_s == pytest.approx(125.0, rel=1e-12)
+    assert m.arrival_path_m == pytest.approx(20_000.0 + 25_000.0 - legs_x, abs=MM)
+    assert m.extra_path_m == pytest.approx(20_000.0 - legs_x, abs=MM)  # 2.68 km
+    assert m.delay_s == pytest.approx(arrival - 125.0, abs=US)
+    # the plant flew on to its arrival sample: the path length counts that, the extra path not
+    assert m.path_length_m > m.arrival_path_m + 100.0
+
+
+def test_a_direct_flight_has_no_extra_path_or_delay_and_one_not_arrived_has_neither() -> None:
+    scenario = scenario_with(
+        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
+        "  destination (11.5, 0) km }\n"
+        "aircraft AC2 { position (0, 30) km  heading 90 deg  speed 200 m/s"
+        "  destination (300, 30) km }"
+    )
+    times_ms = np.arange(0, 60_001, 5000, dtype=np.int64)
+    t = times_ms / 1000.0
+    a1, a2 = straight(0.0, 0.0, EAST, 200.0, t), straight(0.0, 30_000.0, EAST, 200.0, t)
+    a1[0][times_ms > 35_000] = np.nan
+    a1[1][times_ms > 35_000] = np.nan
+    m1, m2 = aircraft_metrics(path_of(times_ms, ["AC1", "AC2"], a1, a2), scenario, [35_000, None])
+    assert m1.extra_path_m == pytest.approx(0.0, abs=MM)
+    assert m1.delay_s == pytest.approx(0.0, abs=US)
+    assert m2.direct_m == pytest.approx(295_000.0, rel=1e-12)
+    assert m2.extra_path_m is None and m2.delay_s is None
+
+
+def test_conflicts_are_the_pairs_whose_direct_flights_lose_separation() -> None:
+    scenario = scenario_with(
+        # AC1 and AC2 cross at (50, 0) km at 250 s. AC3 flies parallel to AC1 20 km north: AC2
+        # passes it at 14.1 km. AC4 flies north 10 km east of AC2, abreast of it: 10 km; had it
+        # flown on it would have passed AC1 at 7.07 km, but it arrives at 175 s, before AC1
+        # comes near
+        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
+        "  destination (100, 0) km }\n"
+        "aircraft AC2 { position (50, -50) km  heading 0 deg  speed 200 m/s"
+        "  destination (50, 50) km }\n"
+        "aircraft AC3 { position (0, 20) km  heading 90 deg  speed 200 m/s"
+        "  destination (100, 20) km }\n"
+        "aircraft AC4 { position (60, -50) km  heading 0 deg  speed 200 m/s"
+        "  destination (60, -10) km }"
+    )
+    assert conflicts(scenario) == (("AC1", "AC2"),)
