@@ -267,6 +267,57 @@ class BiLevel:
         return (self.global_layer, self.local_layer)
 
 
+class ReactiveKind(StrEnum):
+    MVP = "mvp"  # BlueSky's Modified Voltage Potential: detect, resolve, resume
+    NONE = "none"  # straight to the destination, no resolution
+
+
+class Resolution(StrEnum):
+    """What MVP may change of the velocity (BlueSky's RMETHH)."""
+
+    BOTH = "both"
+    HEADING = "heading"
+    SPEED = "speed"
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """What a reactive controller may command, as a layer's bounds (eqs. 8-9)."""
+
+    speed: Range  # m/s
+    accel: Range  # m/s²
+    turn: Range  # rad/s
+
+
+@dataclass(frozen=True)
+class Reactive:
+    """A controller without layers (docs/control.md, "Reactive controllers"): ``mvp`` detects
+    conflicts by closest point of approach and resolves them by BlueSky's MVP; ``none`` flies
+    straight to the destination. Both command a heading and a speed every ``period_ms`` and
+    track them within ``bounds``."""
+
+    name: str
+    kind: ReactiveKind
+    period_ms: int = 1000  # BlueSky's asas_dt
+    lookahead_ms: int = 300_000  # BlueSky's dtlookahead
+    margin: float = 1.05  # the resolution zone over δ: BlueSky's resofach (asas_marh)
+    resolve: Resolution = Resolution.BOTH
+    # None: the bounds of the layer that flies the aircraft in the file's default controller,
+    # filled in when the controller is chosen (atcctl/model/resolve.py)
+    bounds: Bounds | None = None
+    derived_from: str | None = None  # the controller whose layer gave the bounds, if built in
+    span: Span | None = field(default=None, compare=False)
+    spans: Mapping[str, Span] = field(default_factory=_spans, compare=False, repr=False)
+
+    @property
+    def layers(self) -> tuple[Layer, ...]:
+        return ()
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ms / 1000.0
+
+
 Controller = SingleLevel | BiLevel
 
 
