@@ -120,7 +120,7 @@ def _plant_schema() -> dict[str, Any]:
 
 
 def _plan_schema() -> dict[str, Any]:
-    return _atcctl_schema(
+    schema = _atcctl_schema(
         "atcctl.Plan",
         "One layer's plan: predicted states at t + k·period_ms, k = 0…N, and inputs k = 0…N-1.",
         {
@@ -136,8 +136,15 @@ def _plan_schema() -> dict[str, Any]:
             "names": _names(),
             "states": _arr(_arr(_state())),
             "inputs": _arr(_arr(_input())),
+            "commands": {
+                **_arr(_arr(_num("heading rad, speed m/s"), 2)),
+                "description": "a reactive controller's only: the heading and speed its inputs "
+                "track, per aircraft",
+            },
         },
     )
+    schema["required"].remove("commands")
+    return schema
 
 
 def _setpoints_schema() -> dict[str, Any]:

@@ -241,17 +241,20 @@ class LogWriter:
         inputs: NDArray[Any],
         period_ms: int,
         delay_ms: int | None = 0,
+        commands: NDArray[Any] | None = None,
     ) -> None:
         """One layer's plan, computed from the state at ``t_ms``: predicted states
         ``(n, N+1, 4)`` and inputs ``(n, N, 2)``; it takes effect ``delay_ms`` later (None:
-        never, it is discarded)."""
+        never, it is discarded). A reactive controller's has ``commands`` ``(n, 2)``: the
+        heading (rad) and speed (m/s) its inputs track."""
         t_ms = _check_time(t_ms)
         if delay_ms is not None:
             _check_time(delay_ms)
         n = len(names)
         s = _check_shape("plan states", states, (n, None, 4))
         u = _check_shape("plan inputs", inputs, (n, s.shape[1] - 1, 2))
-        plan = Plan(t_ms, layer, str(role), int(period_ms), tuple(names), s, u, delay_ms)
+        c = None if commands is None else _check_shape("plan commands", commands, (n, 2))
+        plan = Plan(t_ms, layer, str(role), int(period_ms), tuple(names), s, u, delay_ms, c)
         self._write(TOPIC_PLAN, t_ms, plan.to_json())
         if delay_ms is None:  # the picture shows the plans that are flown
             return

@@ -47,6 +47,8 @@ class EventKind(StrEnum):
     LOSS_OF_SEPARATION = "loss_of_separation"
     ELASTIC = "elastic"  # a solve needed elastic mode (some constraint could not be met)
     LATE_PLAN = "late_plan"  # a delayed plan arrived after its layer's next solve: discarded
+    CONFLICT = "conflict"  # MVP detected a pair in conflict that was not the step before
+    RESUME = "resume"  # MVP ended an aircraft's resolution: it turns back to its destination
     LOG_WRITE_FAILED = "log_write_failed"  # never in a log: the run's own note of why it ended
 
 
@@ -338,8 +340,9 @@ class Plan:
     """One layer's plan for a group of aircraft (an ``/atcctl/plan`` message), computed from the
     state at ``t_ms``: the predicted states (n, N+1, 4) at t + k·period_ms, k = 0…N, and inputs
     (n, N, 2); NaN where not finite. It took effect ``delay_ms`` after t_ms (0: at once, the
-    layer's `delay off`; None: never, it was discarded). Equal when their JSON is (NaN equal to
-    NaN)."""
+    layer's `delay off`; None: never, it was discarded). A reactive controller's plan also has
+    the heading (rad) and speed (m/s) its inputs track, ``commands`` (n, 2). Equal when their
+    JSON is (NaN equal to NaN)."""
 
     t_ms: int
     layer: str
@@ -349,6 +352,7 @@ class Plan:
     states: FloatArray
     inputs: FloatArray
     delay_ms: int | None = 0
+    commands: FloatArray | None = None
 
     @property
     def effective_ms(self) -> int | None:
@@ -365,7 +369,7 @@ class Plan:
             "names": list(self.names),
             "states": finite_lists(self.states),
             "inputs": finite_lists(self.inputs),
-        }
+        } | ({} if self.commands is None else {"commands": finite_lists(self.commands)})
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Plan) and self.to_json() == other.to_json()
@@ -388,6 +392,9 @@ class Plan:
             states,
             F.array(doc, "inputs", what, (len(names), steps, 2)),
             _delay(doc, t_ms, what),
+            F.array(doc, "commands", what, (len(names), 2))
+            if isinstance(doc, Mapping) and "commands" in doc
+            else None,
         )
 
 

@@ -449,6 +449,36 @@ def test_every_message_matches_its_topic_schema(tmp_path: Path, scenario: Scenar
     assert set(validators) == set(TOPICS)
 
 
+def test_a_reactive_plan_s_commands_and_mvp_s_events_round_trip(
+    tmp_path: Path, scenario: Scenario
+) -> None:
+    """A reactive controller's plan carries the heading and speed it tracks (optional in the
+    schema: the other plans have none), and MVP's conflict and resume events."""
+    path = tmp_path / "run.mcap"
+    states = np.arange(2 * 2 * 4, dtype=np.float64).reshape(2, 2, 4)
+    inputs = np.array([[[0.0, 0.0087]], [[-0.1, -0.0087]]])
+    commands = np.array([[1.5, 200.0], [-1.6, np.nan]])
+    conflict = {"pair": NAMES, "tcpa_s": 323.0, "dcpa_m": 0.0, "tlos_s": 299.85}
+    with LogWriter(path, scenario, "mvp", "blc", LAYERS) as log:
+        log.plan(0, "mvp", "single", NAMES, states, inputs, 1000, 0, commands)
+        log.plan(1000, "mvp", "single", NAMES, states, inputs, 1000)
+        log.event(0, EventKind.CONFLICT, conflict)
+        log.event(1000, EventKind.RESUME, {"aircraft": "AC1"})
+        log.plant(0, NAMES, states[:, 0], inputs[:, 0])
+    run = read_log(path)
+    with_commands, without = run.plans
+    assert with_commands.commands is not None and without.commands is None
+    np.testing.assert_array_equal(with_commands.commands, commands)  # NaN where NaN was
+    assert "commands" not in without.to_json()
+    assert [(e.kind, dict(e.data)) for e in run.events] == [
+        ("conflict", conflict),
+        ("resume", {"aircraft": "AC1"}),
+    ]
+    for topic, schema, message in messages(path):
+        if topic == "/atcctl/plan":
+            validator(json.loads(schema.data))(json.loads(message.data))
+
+
 def test_scene_shows_areas_aircraft_plans_and_setpoints(tmp_path: Path, scenario: Scenario) -> None:
     path = tmp_path / "run.mcap"
     write_run(path, scenario, 30, arrive_at=20)  # t = 0 … 145 s
