@@ -13,9 +13,9 @@ starts stay here, so the results are the same either way.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,15 +26,20 @@ from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas
+from atcctl.model.records import EventKind
 from atcctl.model.scenario import (
     BiLevel,
     Controller,
     Layer,
+    Reactive,
     Role,
     Scenario,
     SingleLevel,
     Target,
 )
+
+if TYPE_CHECKING:
+    from atcctl.control.reactive import ReactiveController
 
 Array = NDArray[np.float64]
 Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether the solve failed
@@ -70,6 +75,38 @@ class PlanRecord:
     states: Array  # (n, N+1, 4)
     inputs: Array  # (n, N, 2)
     period_ms: int
+    # a reactive controller's: the heading (rad) and speed (m/s) its inputs track, (n, 2)
+    commands: Array | None = None
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step of a reactive controller (atcctl/control/reactive.py) for the aircraft flying:
+    what it found, and its compute (wall and CPU time of the calling thread, s), which the
+    runner logs as a solve: detecting, resolving, and the whole step."""
+
+    t_ms: int
+    layer: str  # the controller's name
+    role: Role
+    aircraft: tuple[int, ...]
+    status: str  # "clear", "resolving" (mvp), "direct" (none)
+    detect_time: float
+    resolve_time: float
+    total_time: float
+    detect_cpu_time: float
+    resolve_cpu_time: float
+    total_cpu_time: float
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """Something a controller saw or did (an ``/atcctl/event``): MVP's conflicts and
+    resumptions. ``data`` names the aircraft already."""
+
+    t_ms: int
+    kind: EventKind
+    aircraft: tuple[int, ...]
+    data: Mapping[str, Any]
 
 
 @dataclass(frozen=True)
@@ -81,7 +118,7 @@ class SetpointRecord:
     radius_m: float
 
 
-Record = SolveRecord | PlanRecord | SetpointRecord
+Record = SolveRecord | PlanRecord | SetpointRecord | StepRecord | EventRecord
 EventCallback = Callable[[int, PlantView], list[Record]]
 
 
@@ -90,6 +127,8 @@ class ControllerEvent:
     period_ms: int
     kind: str  # "global", "setpoint", "local"
     callback: EventCallback
+    # the plant is sampled at each firing, also between its steps (a reactive controller's)
+    samples_plant: bool = False
 
 
 def _options(layer: Layer) -> SqpOptions:
@@ -443,9 +482,14 @@ class BiLevelController:
 
 def build_controller(
     spec: Controller, scenario: Scenario, pool: SolvePool | None = None
-) -> SingleLevelController | BiLevelController:
+) -> SingleLevelController | BiLevelController | ReactiveController:
     """The controller for ``spec``; its independent solves go to ``pool`` (default: solved in
-    this process)."""
+    this process). A reactive controller solves nothing and needs no pool."""
+    if isinstance(spec, Reactive):
+        # imported here: atcctl.control.reactive builds on this module's records
+        from atcctl.control.reactive import ReactiveController
+
+        return ReactiveController(spec, scenario)
     pool = pool if pool is not None else SolvePool()
     if isinstance(spec, SingleLevel):
         return SingleLevelController(spec, scenario, pool)

@@ -13,7 +13,7 @@ from typing import Any, Final
 import numpy as np
 
 from atcctl.model.records import finite_lists
-from atcctl.model.scenario import BiLevel, Scenario
+from atcctl.model.scenario import BiLevel, Reactive, Scenario
 
 
 def jsonable(value: Any) -> Any:
@@ -76,11 +76,14 @@ def model_value(value: Any) -> Any:
 def scenario_to_json(scenario: Scenario) -> dict[str, Any]:
     """The compiled model as JSON: field names as in ``atcctl.model.scenario``, SI units, times
     in ms, positions as ``{"x", "y"}`` in m, ranges as ``{"low", "high"}``; controllers carry
-    ``"kind": "single" | "bilevel"``."""
+    ``"kind": "single" | "bilevel"``, or a reactive controller's own kind (``"mvp" | "none"``)."""
     settings = model_value(scenario.settings)
     settings["duration_cap_ms"] = scenario.settings.duration_cap_ms
     controllers = []
     for c in scenario.controllers:
+        if isinstance(c, Reactive):
+            controllers.append(model_value(c))  # its kind is a field of its own
+            continue
         kind = "bilevel" if isinstance(c, BiLevel) else "single"
         controllers.append({"kind": kind, **model_value(c)})
     return {

@@ -1,6 +1,7 @@
-"""The builder of controller blocks: single-level ``{ layer NAME }`` or bi-level
+"""The builder of controller blocks: single-level ``{ layer NAME }``, bi-level
 ``{ global NAME  local NAME  setpoints { … } }``, with each layer resolved for its role
-(atcctl/model/resolve.py) so that the model holds the settings the controller really uses.
+(atcctl/model/resolve.py) so that the model holds the settings the controller really uses, or
+reactive ``{ kind mvp|none … }``, without layers.
 """
 
 from __future__ import annotations
@@ -12,17 +13,26 @@ from atcctl.lang import ast
 from atcctl.lang.blocks import undefined_layer
 from atcctl.lang.parser import ParseResult
 from atcctl.lang.settings import Collector
-from atcctl.lang.values import Bound, Values
+from atcctl.lang.values import Bound, Values, shown
 from atcctl.model.resolve import declared_horizon, local_horizon_for, resolve_layer
 from atcctl.model.scenario import (
     BiLevel,
+    Bounds,
     Controller,
     LayerDef,
+    Range,
+    Reactive,
+    ReactiveKind,
+    Resolution,
     Role,
     Setpoints,
     SingleLevel,
     Target,
 )
+
+_MPC_KEYS = ("layer", "global", "local", "setpoints")
+_REACTIVE_KEYS = ("period", "lookahead", "margin", "resolve", "speed", "accel", "turn")
+_MVP_ONLY = ("lookahead", "margin", "resolve")  # what `kind none`, which never resolves, lacks
 
 
 def controller(
@@ -35,6 +45,18 @@ def controller(
     assert b.name is not None
     owner = f"controller {b.name}"
     v = c.values(c.collect(b.body, "controller", owner, b.name), "controller", owner)
+    if "kind" in v:
+        return reactive(c, b, v)
+    stray = [k for k in _REACTIVE_KEYS if k in v]
+    if stray:
+        c.error(
+            "E117",
+            f"{owner} sets '{stray[0]}', which only a reactive controller has",
+            v.setting(stray[0]).key_span,
+            "add 'kind mvp' (or 'kind none'), or remove it: a controller with layers takes its "
+            "period and bounds from them",
+        )
+        return None
     bilevel_keys = [k for k in ("global", "local", "setpoints") if k in v]
     if "layer" in v:
         if bilevel_keys:
@@ -79,6 +101,83 @@ def controller(
         resolve_layer(g, Role.GLOBAL, n_aircraft),
         resolve_layer(loc, Role.LOCAL, n_aircraft, horizon=auto),
         sp,
+        span=b.head_span,
+        spans=v.spans(),
+    )
+
+
+def reactive(c: Collector, b: ast.Block, v: Values) -> Reactive | None:
+    """``{ kind mvp|none … }``: no layers; its bounds are its own ``speed``, ``accel`` and
+    ``turn`` (as a layer's), or, when it gives none, filled in when it is chosen (those of the
+    layer that flies the aircraft in the file's default controller: atcctl/model/resolve.py)."""
+    assert b.name is not None
+    owner = f"controller {b.name}"
+    kind = v.choice("kind")
+    period = v.millis("period")
+    lookahead = v.millis("lookahead")
+    margin = v.number("margin", Bound.POSITIVE)
+    resolve = v.choice("resolve")
+    speed = v.range("speed")
+    accel = v.range("accel") if "accel" in v else Range(0.0, 0.0)  # as a layer: constant speed
+    turn = v.range("turn")
+    read: dict[str, object] = {"kind": kind, "period": period, "lookahead": lookahead}
+    read |= {"margin": margin, "resolve": resolve, "speed": speed, "accel": accel, "turn": turn}
+    broken = v.broken(read)
+    layered = [k for k in _MPC_KEYS if k in v]
+    if layered:
+        c.error(
+            "E117",
+            f"{owner} has a 'kind', so it is reactive, and cannot have '{layered[0]}'",
+            v.setting(layered[0]).key_span,
+            "a reactive controller flies without layers: remove it, or remove 'kind' for a "
+            "controller with layers",
+        )
+        return None
+    if kind == ReactiveKind.NONE:
+        for key in (k for k in _MVP_ONLY if k in v):
+            c.error(
+                "E117",
+                f"'{key}' has no meaning for {owner}: kind none never resolves a conflict",
+                v.setting(key).key_span,
+                "remove it, or write 'kind mvp'",
+            )
+            broken = True
+    if speed is not None and speed.low <= 0:
+        s = v.setting("speed")
+        c.error(
+            "E112",
+            f"'speed' in {owner} must be positive, found {shown(s)}",
+            s.value.span,
+            "the aircraft model needs a positive airspeed",
+        )
+        broken = True
+    bounds = None
+    given = [k for k in ("speed", "accel", "turn") if k in v]
+    if given:
+        for key in (k for k in ("speed", "turn") if k not in v):
+            c.error(
+                "E108",
+                f"{owner} has '{given[0]}' but no '{key}': give its bounds as a layer does, or "
+                "none",
+                v.setting(given[0]).key_span,
+                "add it, e.g. "
+                + ("speed 200 m/s" if key == "speed" else "turn ±0.5 deg/s")
+                + ", or leave out its bounds to take those of the file's default controller",
+            )
+            broken = True
+        if speed is not None and turn is not None and accel is not None:
+            bounds = Bounds(speed, accel, turn)
+    if broken or kind is None:
+        return None
+    d = Reactive(b.name, ReactiveKind(kind))
+    return Reactive(
+        b.name,
+        ReactiveKind(kind),
+        period_ms=period if period is not None else d.period_ms,
+        lookahead_ms=lookahead if lookahead is not None else d.lookahead_ms,
+        margin=margin if margin is not None else d.margin,
+        resolve=Resolution(resolve) if resolve is not None else d.resolve,
+        bounds=bounds,
         span=b.head_span,
         spans=v.spans(),
     )

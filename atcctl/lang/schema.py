@@ -127,6 +127,15 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("global", ValueKind.REF, "global rough"),
         Key("local", ValueKind.REF, "local detailed"),
         Key("setpoints", ValueKind.BLOCK, "setpoints { count 2  radius 10 km }", block="setpoints"),
+        # a reactive controller (atcctl/lang/controllers.py, reactive): no layers
+        Key("kind", ValueKind.CHOICE, "kind mvp", choices=("mvp", "none")),
+        Key("period", _Q, "period 1 s", _T),
+        Key("lookahead", _Q, "lookahead 5 min", _T),
+        Key("margin", ValueKind.NUMBER, "margin 1.05"),
+        Key("resolve", ValueKind.CHOICE, "resolve both", choices=("both", "heading", "speed")),
+        Key("speed", _R, "speed 180 .. 220 m/s", Dimension.SPEED),
+        Key("accel", _R, "accel ±0.1 m/s2", Dimension.ACCELERATION),
+        Key("turn", _R, "turn ±0.5 deg/s", Dimension.TURN_RATE),
     ),
     "setpoints": _keys(
         Key("count", ValueKind.COUNT, "count 2"),

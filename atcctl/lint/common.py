@@ -11,6 +11,7 @@ from atcctl.model.scenario import (
     BiLevel,
     ForbiddenArea,
     Layer,
+    Reactive,
     Scenario,
     Setpoints,
     SingleLevel,
@@ -35,7 +36,7 @@ class LayerUse:
     """One layer as one controller of the file uses it (a layer shared by two controllers is
     used twice; its resolved horizon and separation may differ between the uses)."""
 
-    controller: SingleLevel | BiLevel
+    controller: SingleLevel | BiLevel  # a reactive controller has no layers to use
     layer: Layer
     setpoints: Setpoints | None  # the controller's, for a bi-level controller's layers
 
@@ -46,6 +47,8 @@ class LayerUse:
 
 def layer_uses(scenario: Scenario) -> Iterator[LayerUse]:
     for controller in scenario.controllers:
+        if isinstance(controller, Reactive):
+            continue
         setpoints = controller.setpoints if isinstance(controller, BiLevel) else None
         for layer in controller.layers:
             yield LayerUse(controller, layer, setpoints)

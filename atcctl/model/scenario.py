@@ -318,7 +318,7 @@ class Reactive:
         return self.period_ms / 1000.0
 
 
-Controller = SingleLevel | BiLevel
+Controller = SingleLevel | BiLevel | Reactive
 
 
 @dataclass(frozen=True)

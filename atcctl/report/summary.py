@@ -13,6 +13,7 @@ from rich.console import Group, RenderableType
 from rich.table import Table
 from rich.text import Text
 
+from atcctl.model.resolve import BUILT_IN
 from atcctl.model.results import Compute, ResultDocument
 
 __all__ = ["compare_table", "run_summary"]
@@ -74,9 +75,17 @@ def _time(s: float | None) -> str:
     return f"{s:.0f} s ({s / 60:.1f} min)"
 
 
+def _built_in(doc: ResultDocument) -> bool:
+    """A built-in reactive controller (mvp, none), not defined in the file: derived only in
+    that it flies within the bounds of a controller of the file."""
+    return doc.derived and doc.controller in BUILT_IN
+
+
 def run_summary(doc: ResultDocument, title: str) -> RenderableType:
     m = doc.metrics
     derived = f" (derived from {doc.derived_from})" if doc.derived else ""
+    if doc.derived and _built_in(doc):
+        derived = f" (built in, within the bounds of the layer that flies {doc.derived_from})"
     head = Text(f"{title}: controller {doc.controller}{derived}", style="bold")
     if doc.interrupted:
         head.append(f"  — interrupted at {m.simulated_s:.0f} s", style="bold yellow")
@@ -209,8 +218,15 @@ def compare_table(results: Sequence[ResultDocument], title: str) -> Table:
         odd = [r.controller for r in results if not r.repeats_identical]
         if odd:
             notes.append("repeats did not fly identically: " + ", ".join(odd))
-    if any(r.derived for r in results):
+    built = [r for r in results if r.derived and _built_in(r)]
+    if any(r.derived and not _built_in(r) for r in results):
         notes.append("* derived from the file's bi-level controller (docs/language.md)")
+    if built:
+        sources = sorted({str(r.derived_from) for r in built})
+        notes.append(
+            f"* {', '.join(r.controller for r in built)}: built in, within the bounds of the "
+            f"layer that flies {', '.join(sources)} (docs/language.md)"
+        )
     if notes:
         table.caption = "; ".join(notes)
     return table

@@ -33,7 +33,9 @@ from atcctl.control.controllers import (
     SingleLevelController,
     SolveRecord,
 )
-from atcctl.model.scenario import BiLevel, Controller, DelayMode, Layer, Role
+from atcctl.control.reactive import ReactiveController
+from atcctl.model.resolve import flying_layer
+from atcctl.model.scenario import Controller, DelayMode, Layer, Role
 from atcctl.sim.plant import Plant
 from atcctl.sim.scheduler import Priority, Scheduler
 
@@ -123,7 +125,7 @@ class Delivery:
 
     scheduler: Scheduler
     plant: Plant
-    controller: SingleLevelController | BiLevelController
+    controller: SingleLevelController | BiLevelController | ReactiveController
     spec: Controller
     end_ms: int  # no plan takes effect at or after the end: no solve runs there either
     split: Callable[[int], None]  # a flying plan takes effect at this instant
@@ -132,8 +134,8 @@ class Delivery:
 
     def __post_init__(self) -> None:
         self.layers = {(layer.name, layer.role): layer for layer in self.spec.layers}
-        flying = self.spec.local_layer if isinstance(self.spec, BiLevel) else self.spec.layer
-        if not flying.delay.off:  # the aircraft follow their plans from one period to the next
+        flying = flying_layer(self.spec)  # None: a reactive controller's plans, at once
+        if flying is not None and not flying.delay.off:  # flown from one period to the next
             self.scheduler.every(
                 flying.period_ms,
                 Priority.DELIVERY,
@@ -146,10 +148,10 @@ class Delivery:
         """Deliver ``plan`` now, or schedule it; how long after ``plan.t_ms`` it takes effect,
         None when it never will (it arrives after the layer's next solve has started, or after
         the end)."""
-        layer = self.layers[(plan.layer, plan.role)]
-        delay = 0 if solve is None else delay_ms(layer, solve)
+        layer = self.layers.get((plan.layer, plan.role))
+        delay = 0 if solve is None or layer is None else delay_ms(layer, solve)
         at = plan.t_ms + delay
-        if delay == 0:
+        if layer is None or delay == 0:
             self._take_effect(plan, layer, at)
             return 0
         next_solve = plan.t_ms + layer.period_ms
@@ -171,7 +173,8 @@ class Delivery:
             self.split(at)
         return delay
 
-    def _take_effect(self, plan: PlanRecord, layer: Layer, t_ms: int) -> None:
+    def _take_effect(self, plan: PlanRecord, layer: Layer | None, t_ms: int) -> None:
+        """``layer`` None: a reactive controller's plan, flown at once (it has no delay)."""
         if plan.role is Role.GLOBAL:
             assert isinstance(self.controller, BiLevelController)
             self.controller.adopt(plan)
@@ -179,7 +182,7 @@ class Delivery:
         for row, i in enumerate(plan.aircraft):
             if not self.plant.active[i]:
                 continue
-            if layer.delay.off:
+            if layer is None or layer.delay.off:
                 self.plant.hold(i, plan.inputs[row, 0])
             else:
                 self.flown[i] = _Flown(plan.t_ms, plan.period_ms, plan.inputs[row])

@@ -7,6 +7,7 @@ docs/architecture.md walks through the steps.
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -20,12 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.control.controllers import (
-    BiLevelController,
+    ControllerEvent,
+    EventRecord,
     PlanRecord,
     Record,
     SetpointRecord,
-    SingleLevelController,
     SolveRecord,
+    StepRecord,
     build_controller,
 )
 from atcctl.control.pool import SolvePool, WorkerLost
@@ -36,7 +38,15 @@ from atcctl.io.format import LogWriteError
 from atcctl.model.overrides import Override
 from atcctl.model.records import EventKind, LayerInfo, SolveStats
 from atcctl.model.results import RunMetrics
-from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
+from atcctl.model.scenario import (
+    BiLevel,
+    Controller,
+    Layer,
+    Reactive,
+    Role,
+    Scenario,
+    SingleLevel,
+)
 from atcctl.model.size import layer_size
 from atcctl.sim.delivery import Delivery, LatePlan, Splits
 from atcctl.sim.metrics import PlantPath, run_metrics
@@ -90,7 +100,7 @@ def _solving_layer(spec: Controller, kind: str) -> Layer | None:
     """The layer an event of ``kind`` solves (the setpoint event solves none)."""
     if isinstance(spec, BiLevel):
         return {"global": spec.global_layer, "local": spec.local_layer}.get(kind)
-    return spec.layer if kind == "local" else None
+    return spec.layer if isinstance(spec, SingleLevel) and kind == "local" else None
 
 
 @dataclass
@@ -166,6 +176,10 @@ def _sigint_stops() -> Iterator[_Stop]:
 
 
 def layer_infos(spec: Controller) -> tuple[LayerInfo, ...]:
+    """The layers that solve, as the log names them; a reactive controller's steps are those
+    of one single-level "layer" of its own name, planning one period ahead."""
+    if isinstance(spec, Reactive):
+        return (LayerInfo(spec.name, str(Role.SINGLE), spec.period_ms, 1),)
     return tuple(
         LayerInfo(layer.name, str(layer.role), layer.period_ms, layer.horizon)
         for layer in spec.layers
@@ -231,6 +245,30 @@ class _Recorder:
                     self.log.event(rec.t_ms, EventKind.SOLVER_FAILURE, what)
                 elif r.elastic:  # a plan that breaks a constraint: worth finding in the log
                     self.log.event(rec.t_ms, EventKind.ELASTIC, what)
+        elif isinstance(rec, StepRecord):
+            stats = SolveStats(
+                t_ms=rec.t_ms,
+                layer=rec.layer,
+                role=str(rec.role),
+                aircraft=tuple(names),
+                status=rec.status,
+                iterations=0,
+                objective=math.nan,
+                violation=math.nan,
+                kkt=math.nan,
+                build_time_s=rec.detect_time,
+                solve_time_s=rec.resolve_time,
+                total_time_s=rec.total_time,
+                build_cpu_s=rec.detect_cpu_time,
+                solve_cpu_s=rec.resolve_cpu_time,
+                total_cpu_s=rec.total_cpu_time,
+                elastic=False,
+                backend=None,
+                failed=False,
+            )
+            self.solves.append(stats)
+            if self.log is not None:
+                self.log.solve(stats)
         elif isinstance(rec, PlanRecord):
             if self.log is not None:
                 self.log.plan(
@@ -242,9 +280,12 @@ class _Recorder:
                     rec.inputs,
                     rec.period_ms,
                     delay_ms,
+                    rec.commands,
                 )
         elif isinstance(rec, SetpointRecord) and self.log is not None:
             self.log.setpoints(rec.t_ms, names, rec.times_ms, rec.positions, rec.radius_m)
+        elif isinstance(rec, EventRecord) and self.log is not None:
+            self.log.event(rec.t_ms, rec.kind, rec.data)
 
     def path(self) -> PlantPath:
         n = len(self.names)
@@ -272,7 +313,7 @@ def run(
     plant = Plant(scenario)
     # no processes until a period has more than one problem; ended after the log is closed
     pool = SolvePool(workers)
-    controller: SingleLevelController | BiLevelController = build_controller(spec, scenario, pool)
+    controller = build_controller(spec, scenario, pool)
     layers = layer_infos(spec)
     derived = spec.derived_from
     log = None
@@ -311,14 +352,17 @@ def run(
 
     delivery = Delivery(scheduler, plant, controller, spec, end_ms, split, late)
 
-    def controller_event(
-        callback: Callable[[int, Plant], list[Record]], kind: str
-    ) -> Callable[[int], None]:
+    def controller_event(event: ControllerEvent) -> Callable[[int], None]:
+        kind = event.kind
+
         def fire(t_ms: int) -> None:
             if t_ms >= end_ms:
                 return
+            if event.samples_plant and t_ms + event.period_ms < end_ms:
+                # the next firing sees the plant at its own instant, also between plant steps
+                split(t_ms + event.period_ms)
             try:
-                records = callback(t_ms, plant)
+                records = event.callback(t_ms, plant)
             except MemoryError:
                 # Remember where, and stop: leaving the handler drops the traceback and with it
                 # the failed solve's arrays, so that the metrics and the log can still be written.
@@ -337,18 +381,16 @@ def run(
                     rec.record(r, delivery.submit(r, solves.get((r.layer, r.role, r.aircraft))))
                     continue
                 rec.record(r)
-                if isinstance(r, SolveRecord):
+                if isinstance(r, SolveRecord | StepRecord):
                     period = periods[(r.layer, str(r.role))]
-                    rec.worst_margin = max(rec.worst_margin, r.result.total_time / period)
+                    took = r.result.total_time if isinstance(r, SolveRecord) else r.total_time
+                    rec.worst_margin = max(rec.worst_margin, took / period)
 
         return fire
 
     for event in controller.events():
         scheduler.every(
-            event.period_ms,
-            _PRIORITY[event.kind],
-            controller_event(event.callback, event.kind),
-            name=event.kind,
+            event.period_ms, _PRIORITY[event.kind], controller_event(event), name=event.kind
         )
 
     scheduler.every(step_ms, Priority.PLANT, plant_step, name="plant")

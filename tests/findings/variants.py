@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.lang.compile import compile_source
-from atcctl.model.resolve import derive_controller
+from atcctl.model.resolve import derive_controller, flying_layer
 from atcctl.model.results import RunMetrics
-from atcctl.model.scenario import BiLevel, Controller, Layer, Scenario
+from atcctl.model.scenario import Controller, Layer, Scenario
 from atcctl.sim.run import RunResult, run
 from tests.conftest import EXAMPLES
 
@@ -53,7 +53,9 @@ def eq28(radius_m: float, speed_mps: float, period_s: float) -> float:
 
 def plant_layer(spec: Controller) -> Layer:
     """The layer whose inputs the plant flies: the local one of a bi-level controller."""
-    return spec.local_layer if isinstance(spec, BiLevel) else spec.layer
+    layer = flying_layer(spec)
+    assert layer is not None, f"{spec.name} has no layers"
+    return layer
 
 
 def eq28_bound(scenario: Scenario, layer: Layer) -> float:
