@@ -4,7 +4,7 @@ Each family of rules lives in its own module and exports ``RULES``; this package
 Codes: E201–E203 structure and size limits, E204–W207 geometry, E210–E212 sampling of bi-level
 controllers, W220–W221 level of detail (eq. 28), W230–W231 separation sampling (eqs. 31–34),
 W240 feedback with wider local bounds, E250 an uninstalled QP backend, W260–E261 problem size,
-W270–W271 a layer's compute delay (docs/language.md,
+W270–W271 a layer's compute delay, E280–W281 reactive controllers' bounds (docs/language.md,
 "Diagnostics"; ``atcctl lint --explain CODE``).
 """
 
@@ -16,6 +16,7 @@ from atcctl.lint import (
     detail,
     feedback,
     geometry,
+    reactive,
     sampling,
     separation,
     size,
@@ -35,6 +36,7 @@ RULES: tuple[Rule, ...] = (
     *solver.RULES,
     *size.RULES,
     *delay.RULES,
+    *reactive.RULES,
 )
 
 RULE_INFOS: tuple[CodeInfo, ...] = tuple(rule.info for rule in RULES)

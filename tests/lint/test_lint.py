@@ -26,7 +26,7 @@ def test_every_code_of_the_brief() -> None:
     assert [info.code for info in RULE_INFOS] == [
         "E201", "E202", "E203", "E204", "E205", "W206", "W207",
         "E210", "E211", "E212", "W220", "W221", "W230", "W231", "W232", "W240", "E250",
-        "W260", "E261", "W270", "W271",
+        "W260", "E261", "W270", "W271", "E280", "W281",
     ]  # fmt: skip
 
 
