@@ -525,7 +525,7 @@ def test_extra_path_and_delay_of_a_dogleg_against_the_direct_flight() -> None:
     assert m.extra_path_m == pytest.approx(20_000.0 - legs_x, abs=MM)  # 2.68 km
     assert m.delay_s == pytest.approx(arrival - 125.0, abs=US)
     # the plant flew on to its arrival sample: the path length counts that, the extra path not
-    assert m.path_length_m > m.arrival_path_m + 100.0
+    assert m.arrival_path_m is not None and m.path_length_m > m.arrival_path_m + 100.0
 
 
 def test_a_direct_flight_has_no_extra_path_or_delay_and_one_not_arrived_has_neither() -> None:
