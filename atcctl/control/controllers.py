@@ -23,7 +23,14 @@ from numpy.typing import NDArray
 from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
 from atcctl.control.pool import SolveJob, SolvePool
-from atcctl.control.sqp import SqpOptions, SqpResult, SqpStatus, shift, solve
+from atcctl.control.sqp import (
+    SqpOptions,
+    SqpResult,
+    SqpStatus,
+    give_way_start,
+    shift,
+    solve,
+)
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas
 from atcctl.model.records import EventKind
@@ -219,6 +226,11 @@ class LayerSolver:
             lam.append(c)
         return np.stack(guess), np.stack(lam)
 
+    def _start(self, ocp: Ocp, guess: Array | None) -> Array | None:
+        """The plan a solve starts from: the warm start, with the right of way's tie-break
+        unless the layer turns it off (`right_of_way off`)."""
+        return give_way_start(ocp, guess) if self.layer.right_of_way else guess
+
     def solve(self, t_ms: int, group: Sequence[int], ocp: Ocp) -> Solved:
         """The SQP result, the plan to use (n, N, 2) and whether the solve failed (then the plan
         is the shifted previous one, or straight flight when there is none). The problem's
@@ -226,7 +238,7 @@ class LayerSolver:
         than one."""
         guess, lam = self._warm(group, t_ms)
         clusters = None if self.pool.serial else self.pool.solve_clusters
-        result = solve(ocp, guess, self.options, lam, clusters)
+        result = solve(ocp, self._start(ocp, guess), self.options, lam, clusters)
         return self._settle(t_ms, group, ocp, guess, result)
 
     def solve_groups(
@@ -239,7 +251,10 @@ class LayerSolver:
         if self.pool.serial or len(groups) < 2:
             return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
         starts = [self._warm(g, t_ms) for g in groups]
-        jobs = [SolveJob(ocp, guess, lam) for ocp, (guess, lam) in zip(ocps, starts, strict=True)]
+        jobs = [
+            SolveJob(ocp, self._start(ocp, guess), lam)
+            for ocp, (guess, lam) in zip(ocps, starts, strict=True)
+        ]
         results = self.pool.solve_all(jobs, self.options)
         return [
             self._settle(t_ms, g, ocp, guess, result)

@@ -15,6 +15,7 @@ hard problem: the result carries the status.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -26,6 +27,7 @@ from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
 from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
+from atcctl.control.ocp.geometry import give_way
 from atcctl.control.ocp.sparsity import (
     SCREEN_MARGIN_M,
     components,
@@ -37,6 +39,7 @@ from atcctl.model.scenario import SqpMode
 
 ELASTIC_PENALTY = 1e4  # per km (or 10 m/s) of violation, in the scaled cost (order one)
 ARMIJO = 1e-4
+GIVE_WAY_S = 40.0  # the start plan's right turn of an aircraft giving way (give_way_start)
 ACTIVE_Z = 1e-6  # relative to the largest: a row with a smaller multiplier is not active
 # The merit's rounding, relative to it: the rollouts' sums put it near 2.5e-13 (two plans 4e-8
 # apart on benchmarks/sqp.py's 50-aircraft case differed by 3.5e-10 in a merit of 1417, the
@@ -635,6 +638,32 @@ def _on_active_set(qp: Qp, last: QpResult, solved: Callable[[Qp], QpResult]) -> 
     full_z[rest] = res.z
     full_z[active] = np.maximum(res.y[n_eq:], 0.0)
     return replace(res, y=res.y[:n_eq], z=full_z)
+
+
+def give_way_start(ocp: Ocp, guess: Array | None) -> Array | None:
+    """The start plan with the rules of the air's tie-break (geometry.give_way), which the
+    controllers solve from: of each tied pair that the plan brings within the separation, the
+    aircraft that has the other on its right starts turning right, at its full rate for
+    GIVE_WAY_S, to pass behind. ``guess`` itself (None: straight flight) when no pair is tied.
+    The SQP is free to undo the turn; what it decides is which local solution the solve
+    reaches. Without it, two aircraft converging mirror-symmetrically at 15..60° found the
+    symmetric one: both turned toward the other's heading, flew side by side out of the
+    horizon's reach, and crossed only near their destinations (+8..87 % of path, or one not
+    arriving). Head-on and overtaking pairs are left to the linearization's own tie (both
+    turn right)."""
+    if ocp.separation_m is None or ocp.n_aircraft < 2 or not ocp.free[1]:
+        return guess
+    start = ocp.clip(guess if guess is not None else initial_guess(ocp))
+    near = (ocp.pair_distances(ocp.rollout(start)) < ocp.separation_m).any(axis=1)
+    decided = give_way(ocp.x0, ocp.horizon * ocp.period_s, ocp.separation_m)
+    pairs = np.flatnonzero(near & (decided != 0))
+    if not pairs.size:
+        return guess
+    i, j = np.triu_indices(ocp.n_aircraft, 1)
+    giving = np.unique(np.where(decided[pairs] > 0, i[pairs], j[pairs]))
+    steps = min(ocp.horizon, math.ceil(GIVE_WAY_S / ocp.period_s))
+    start[giving, :steps, 1] = np.maximum(start[giving, :steps, 1], ocp.u_max[1])
+    return ocp.clip(start)
 
 
 def _covered(ocp: Ocp, screen: Sequence[Array]) -> NDArray[np.bool_] | None:

@@ -175,6 +175,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
     separation = v.switch("separation")
     model = v.choice("model")
     closest = v.flag("closest_approach")
+    right_of_way = v.flag("right_of_way")
     delay = v.word_or_millis("delay")
     weights = _weights(v.nested("weights"))
     sqp = _sqp(v.nested("sqp"))
@@ -214,6 +215,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         "separation": separation,
         "model": model,
         "closest_approach": closest,
+        "right_of_way": right_of_way,
         "delay": delay,
     }
     if v.broken(read):
@@ -232,6 +234,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         model=Discretization(model) if model is not None else Discretization.EXACT,
         sqp=sqp,
         closest_approach=closest is True,
+        right_of_way=right_of_way is not False,
         delay=_delay(delay),
         extends=b.extends,
         span=b.head_span,

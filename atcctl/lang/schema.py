@@ -107,6 +107,7 @@ SCHEMAS: dict[str, dict[str, Key]] = {
         Key("separation", ValueKind.SWITCH, "separation 11 km", _L),
         Key("model", ValueKind.CHOICE, "model exact", choices=("exact", "euler")),
         Key("closest_approach", ValueKind.BOOL, "closest_approach on"),
+        Key("right_of_way", ValueKind.BOOL, "right_of_way off"),
         Key("delay", ValueKind.WORD_OR_TIME, "delay 2 s", _T, choices=("off", "measured")),
         Key("sqp", ValueKind.BLOCK, "sqp { mode full  tolerance 1e-6 }", block="sqp"),
     ),

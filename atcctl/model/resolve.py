@@ -71,6 +71,7 @@ def resolve_layer(
         separation_m=defn.separation_m,
         definition=defn,
         delay=defn.delay,
+        right_of_way=defn.right_of_way,
     )
 
 

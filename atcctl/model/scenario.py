@@ -181,6 +181,8 @@ class LayerDef:
     sqp: SqpSettings = SqpSettings()
     # separation also at each interval's closest point of approach on the predicted paths
     closest_approach: bool = False
+    # the rules of the air's tie-break in each solve's start plan (control/sqp.give_way_start)
+    right_of_way: bool = True
     delay: Delay = NO_DELAY
     extends: str | None = None
     span: Span | None = field(default=None, compare=False)
@@ -210,6 +212,7 @@ class Layer:
     separation_m: float | None  # the layer's own minimum; None: the scenario's δ
     definition: LayerDef = field(compare=False, repr=False)
     delay: Delay = NO_DELAY  # when its plans take effect (docs/control.md, "Compute delay")
+    right_of_way: bool = True  # the tie-break of symmetric conflicts (docs/control.md)
 
     @property
     def period_s(self) -> float:

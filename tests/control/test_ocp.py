@@ -10,6 +10,7 @@ import pytest
 
 from atcctl.control import sqp
 from atcctl.control.ocp import Ocp, closest_approach
+from atcctl.control.ocp.geometry import give_way
 from atcctl.model import dynamics
 from atcctl.model.scenario import Discretization
 from tests.control.conftest import make_ocp
@@ -170,3 +171,24 @@ def test_subset_keeps_the_chosen_aircraft_and_their_setpoints() -> None:
     np.testing.assert_array_equal(sub.sp_radius, [500.0, 400.0])
     only_second = ocp.subset(np.array([1]))
     assert only_second.sp_aircraft.size == 0
+
+
+def test_give_way_is_decided_by_who_has_the_other_on_its_right() -> None:
+    """Per pair: +1 when the first aircraft gives way, -1 the second, 0 undecided."""
+    deg = np.pi / 180
+    horizon = 600.0
+
+    def state(x_km: float, y_km: float, heading_deg: float) -> list[float]:
+        return [1000 * x_km, 1000 * y_km, 200.0, heading_deg * deg]
+
+    # converging at 60°, meeting at the origin after 300 s: A (from the south-west, heading 30°)
+    # has B (from the south-east, heading -30°) on its right: A gives way
+    a, b = state(-30, -51.96, 30), state(30, -51.96, -30)
+    assert give_way(np.array([a, b]), horizon, 9260.0).tolist() == [1.0]
+    assert give_way(np.array([b, a]), horizon, 9260.0).tolist() == [-1.0]
+    # head-on on one line, an overtake on one line, and a conflict beyond the horizon: undecided
+    head_on = np.array([state(-60, 0, 90), state(60, 0, -90)])
+    overtake = np.array([state(0, 0, 90), [20_000.0, 0.0, 150.0, 90 * deg]])
+    assert give_way(head_on, horizon, 9260.0).tolist() == [0.0]
+    assert give_way(overtake, horizon, 9260.0).tolist() == [0.0]
+    assert give_way(np.array([a, b]), 200.0, 9260.0).tolist() == [0.0]

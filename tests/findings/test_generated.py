@@ -73,3 +73,56 @@ def test_a_generated_scenario_flies_as_its_expansion() -> None:
     assert a.path.names == b.path.names
     assert np.array_equal(a.path.states, b.path.states, equal_nan=True)
     assert np.array_equal(a.path.inputs, b.path.inputs, equal_nan=True)
+
+
+# --- the rules of the air's tie-break (sqp._give_way) ----------------------------------------
+
+SYMMETRIC_60 = (
+    ("duration    12 min", "duration    25 min"),
+    ("angle             90 deg", "angle             60 deg"),
+    ("time_to_conflict  5 min", "time_to_conflict  8 min"),
+)
+
+
+def crossing_times(result: RunResult) -> tuple[float, float]:
+    """When each of the two aircraft reached the point where their flown paths cross (s)."""
+    p = result.path.states[:, :, :2]
+    t = result.path.times_ms / 1000.0
+    best = (math.inf, 0, 0)
+    for k in range(t.size):  # the closest pair of samples of the two paths
+        if np.isnan(p[k, 0, 0]):
+            continue
+        d = np.linalg.norm(p[:, 1] - p[k, 0], axis=1)
+        m = int(np.nanargmin(d))
+        if d[m] < best[0]:
+            best = (float(d[m]), k, m)
+    assert best[0] < 1000.0, "the flown paths do not cross"
+    return float(t[best[1]]), float(t[best[2]])
+
+
+@pytest.mark.parametrize("name", ["sl-ac", "blc-sep"])
+def test_a_mirror_symmetric_crossing_resolves_with_one_aircraft_passing_behind(name: str) -> None:
+    """60° converging, mirror-symmetric: pair1 (heading 90°) is on pair2's right (heading
+    150°, coming from the north-west), so pair2 gives way and passes behind pair1. Without the
+    tie-break both turned toward the other's heading, flew side by side and crossed only near
+    their destinations (sl-ac +12 % of path; blc-sep had one aircraft not arrived)."""
+    scenario = variant("encounter.atc", *SYMMETRIC_60)
+    result = fly(scenario, name)
+    metrics = result.metrics
+    assert all(a.arrival_time_s is not None for a in metrics.aircraft)
+    extra = sum(a.extra_path_m or 0.0 for a in metrics.aircraft)
+    direct = sum(a.direct_m or 0.0 for a in metrics.aircraft)
+    assert extra < 0.015 * direct
+    stands_on, gives_way = crossing_times(result)
+    assert gives_way > stands_on + 10.0  # pair2 crosses pair1's path after pair1 has passed
+
+
+def test_right_of_way_off_leaves_the_symmetric_solution() -> None:
+    """The same encounter with the tie-break off (every layer extends `rough`): sl-ac's two
+    aircraft fly side by side and cross late, for over 10 % of extra path."""
+    off = ("    separation on\n}", "    separation on\n    right_of_way off\n}")
+    scenario = variant("encounter.atc", *SYMMETRIC_60, off)
+    metrics = fly(scenario, "sl-ac").metrics
+    extra = sum(a.extra_path_m or 0.0 for a in metrics.aircraft)
+    direct = sum(a.direct_m or 0.0 for a in metrics.aircraft)
+    assert extra > 0.10 * direct

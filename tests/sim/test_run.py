@@ -279,9 +279,9 @@ def four_aircraft(minutes: int, delay: str | None = None) -> Scenario:
     source = (EXAMPLES / "scenario6_four_aircraft.atc").read_text()
     source = source.replace("duration    45 min", f"duration    {minutes} min", 1)
     if delay is not None:
-        rough = "    separation  on\n}"
+        rough = "    separation  on\n"
         assert rough in source
-        source = source.replace(rough, f"    separation  on\n    delay       {delay}\n}}", 1)
+        source = source.replace(rough, f"    separation  on\n    delay       {delay}\n", 1)
     scenario = compile_scenario(source, "scenario6_four_aircraft.atc")
     if delay is not None:
         assert all(not layer.delay.off for layer in scenario.layers)

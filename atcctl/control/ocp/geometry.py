@@ -224,6 +224,45 @@ def relative_track(heading_i: Array, heading_j: Array) -> Array:
     return np.where(np.hypot(dx, dy) > 1e-9, np.arctan2(dx, dy), heading_i)
 
 
+def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
+    """Per pair (np.triu_indices order): +1 when i gives way to j, -1 when j gives way to i, 0
+    when there is no tie to break or the rules of the air do not decide it (head-on and
+    overtaking, where both keep right). A tie is a conflict (straight flight from ``x0`` brings
+    the pair within the separation within ``horizon_s``) whose two aircraft reach the crossing
+    of their tracks within a separation of each other; the one that has the other on its right
+    gives way."""
+    n = x0.shape[0]
+    i, j = np.triu_indices(n, 1)
+    p = x0[:, :2]
+    track = np.stack([np.sin(x0[:, 3]), np.cos(x0[:, 3])], axis=-1)
+    v = x0[:, 2:3] * track
+    r = p[i] - p[j]
+    w = v[i] - v[j]
+    ww = np.sum(w * w, axis=-1)
+    t = np.clip(-np.sum(r * w, axis=-1) / np.where(ww > 0, ww, 1.0), 0.0, horizon_s)
+    conflict = np.linalg.norm(r + w * t[:, None], axis=-1) < separation_m
+    # near-symmetric: the two reach the crossing of their tracks within a separation of each
+    # other (otherwise the one that is there first has the cheaper way out, and no tie)
+    cross = track[i, 0] * track[j, 1] - track[i, 1] * track[j, 0]
+    parallel = np.abs(cross) < 1e-9
+    safe = np.where(parallel, 1.0, cross)
+    # p_i + a·u_i = p_j + b·u_j: a = (r × u_j)/(u_i × u_j) with r = p_j − p_i, likewise b
+    rel = p[j] - p[i]
+    a = (rel[:, 0] * track[j, 1] - rel[:, 1] * track[j, 0]) / safe
+    b = (rel[:, 0] * track[i, 1] - rel[:, 1] * track[i, 0]) / safe
+    speed = x0[:, 2]
+    lag = np.abs(a / speed[i] - b / speed[j]) * 0.5 * (speed[i] + speed[j])
+    tied = ~parallel & (a > 0) & (b > 0) & (lag < separation_m)
+    right = _right_of(x0[:, 3])
+    j_right_of_i = np.sum((p[j] - p[i]) * right[i], axis=-1) > 1e-6 * separation_m
+    i_right_of_j = np.sum((p[i] - p[j]) * right[j], axis=-1) > 1e-6 * separation_m
+    out = np.zeros(i.size)
+    decided = conflict & tied
+    out[decided & j_right_of_i & ~i_right_of_j] = 1.0
+    out[decided & i_right_of_j & ~j_right_of_i] = -1.0
+    return out
+
+
 def _right_of(heading: Array) -> Array:
     """The unit vector to the right of a heading (clockwise from north): ties turn right."""
     return np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
