@@ -469,6 +469,7 @@ class ResultDocument:
             "log": self.log,
             "interrupted": self.metrics.interrupted,
             "simulated_s": m["simulated_s"],
+            "conflicts": m["conflicts"],
             "max_intrusion_m": m["max_intrusion_m"],
             "intrusions": m["intrusions"],
             "min_separation_m": m["min_separation_m"],

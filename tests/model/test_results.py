@@ -225,6 +225,7 @@ def test_the_result_document_keeps_the_json_shape() -> None:
         "log",
         "interrupted",
         "simulated_s",
+        "conflicts",
         "max_intrusion_m",
         "intrusions",
         "min_separation_m",
