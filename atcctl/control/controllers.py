@@ -205,7 +205,7 @@ class LayerSolver:
             u_prev=u_prev,
             centers=self.centers,
             radii=self.radii,
-            separation_m=(layer.separation_m or self.scenario.settings.separation_m)
+            separation_m=layer.sample_minimum_m(self.scenario.settings.separation_m)
             if layer.separation and n > 1
             else None,
             closest_approach=layer.closest_approach,

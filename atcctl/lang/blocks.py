@@ -231,6 +231,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         weights=weights,
         separation=None if separation is None else separation.on,
         separation_m=None if separation is None else separation.length,
+        separation_samples=separation is not None and separation.samples,
         model=Discretization(model) if model is not None else Discretization.EXACT,
         sqp=sqp,
         closest_approach=closest is True,

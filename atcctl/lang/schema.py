@@ -22,7 +22,7 @@ class ValueKind(Enum):
     WHOLE = "a whole number, 0 or more"
     NUMBER = "a number"
     BOOL = "on or off"
-    SWITCH = "on, off or a length"
+    SWITCH = "on, off, samples or a length"
     WORD_OR_TIME = "one of the listed words or a time"
     CHOICE = "one of the listed words"
     REF = "a layer name"

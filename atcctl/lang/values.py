@@ -71,10 +71,12 @@ class Bound(Enum):
 
 
 class Switch(NamedTuple):
-    """``on``, ``off`` or a length (which also means on, with that value)."""
+    """``on``, ``off``, ``samples`` (on, at the samples only) or a length (which also means on,
+    with that value)."""
 
     on: bool
     length: float | None
+    samples: bool = False
 
 
 @dataclass(frozen=True)
@@ -220,6 +222,8 @@ class Values:
         if not isinstance(value, ast.Word):
             self._wrong_kind(spec, value)
             return None
+        if value.name == "samples":
+            return Switch(True, None, samples=True)
         on = self._on_off(spec, value)
         return None if on is None else Switch(on, None)
 
@@ -338,12 +342,17 @@ class Values:
     def _on_off(self, spec: Key, value: ast.Word) -> bool | None:
         if value.name in ("on", "off"):
             return value.name == "on"
-        or_length = f", or a length: {spec.name} 11 km" if spec.kind is ValueKind.SWITCH else ""
+        n = spec.name
+        choices = (
+            f"{n} on, {n} off, {n} samples, or a length: {n} 11 km"
+            if spec.kind is ValueKind.SWITCH
+            else f"{n} on, or {n} off"
+        )
         self.report.error(
             "E114",
             f"'{spec.name}' in {self.owner} is {spec.kind.value}, found '{value.name}'",
             value.span,
-            f"write {spec.name} on, or {spec.name} off{or_length}",
+            f"write {choices}",
         )
         return None
 

@@ -92,7 +92,9 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             if use.controller.local_layer.separation:
                 continue  # the plant flies the local plans, and they keep separation themselves
             r_s = use.controller.setpoints.radius_m  # the local plans may use their circles
-        own = layer.separation_m
+        # its own minimum, or the margin `separation on` gives a layer that flies the aircraft
+        kept = layer.sample_minimum_m(delta)
+        own = layer.separation_m if layer.separation_m is not None or kept == delta else kept
         note = inheritance_note(scenario, layer)
         inherit = f" ({note})" if note else ""
         if own is not None and own < delta * (1.0 - REL_TOL):

@@ -72,6 +72,7 @@ def resolve_layer(
         definition=defn,
         delay=defn.delay,
         right_of_way=defn.right_of_way,
+        separation_samples=defn.separation_samples,
     )
 
 

@@ -177,6 +177,8 @@ class LayerDef:
     # the minimum the layer's separation constraint keeps (`separation 29 km`); None: the
     # scenario's δ. A margin above δ is how the thesis holds δ between samples (eqs. 32–34).
     separation_m: float | None = None
+    # `separation samples`: δ at the samples only (the thesis's semantics), no margin
+    separation_samples: bool = False
     model: Discretization = Discretization.EXACT
     sqp: SqpSettings = SqpSettings()
     # separation also at each interval's closest point of approach on the predicted paths
@@ -213,6 +215,19 @@ class Layer:
     definition: LayerDef = field(compare=False, repr=False)
     delay: Delay = NO_DELAY  # when its plans take effect (docs/control.md, "Compute delay")
     right_of_way: bool = True  # the tie-break of symmetric conflicts (docs/control.md)
+    separation_samples: bool = False  # `separation samples`: δ at the samples only
+
+    def sample_minimum_m(self, delta_m: float) -> float:
+        """The separation this layer keeps at its samples: its own minimum when it gives one;
+        on a layer that flies the aircraft (single-level or local), eq. 34's margin
+        √(δ² + (v_max·c)²), which keeps δ on the path between the samples too (a head-on pair
+        closes at 2·v_max), unless it asks for the samples only or has closest-approach rows;
+        else δ (a global layer's plans are not flown)."""
+        if self.separation_m is not None:
+            return self.separation_m
+        if self.separation_samples or self.closest_approach or self.role is Role.GLOBAL:
+            return delta_m
+        return math.hypot(delta_m, self.speed.high * self.period_s)
 
     @property
     def period_s(self) -> float:

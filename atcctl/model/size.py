@@ -210,7 +210,7 @@ def problem_size(
     nnz_g += 2 * circle_rows  # the position of one aircraft
 
     pair_rows = fill = 0
-    delta = layer.separation_m or scenario.settings.separation_m
+    delta = layer.sample_minimum_m(scenario.settings.separation_m)
     if layer.separation and n > 1:
         first = [big_n + 1] * n
         within = at_first = 0

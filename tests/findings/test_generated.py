@@ -115,6 +115,11 @@ def test_a_mirror_symmetric_crossing_resolves_with_one_aircraft_passing_behind(n
     assert extra < 0.015 * direct
     stands_on, gives_way = crossing_times(result)
     assert gives_way > stands_on + 10.0  # pair2 crosses pair1's path after pair1 has passed
+    # and safe by default: `separation on` holds δ on the flown path (eq. 34's margin on the
+    # layer that flies the aircraft), without wasting airspace
+    delta = scenario.settings.separation_m
+    assert not metrics.los_events
+    assert metrics.min_separation_m is not None and metrics.min_separation_m <= 1.1 * delta
 
 
 def test_right_of_way_off_leaves_the_symmetric_solution() -> None:

@@ -375,7 +375,7 @@ def test_a_layers_own_separation_minimum() -> None:
     [
         ("-3 km", "E112", "'separation' in layer L must be positive, found -3 km"),
         ("0 km", "E112", "'separation' in layer L must be positive, found 0 km"),
-        ("maybe", "E114", "'separation' in layer L is on, off or a length, found 'maybe'"),
+        ("maybe", "E114", "'separation' in layer L is on, off, samples or a length, found 'maybe'"),
         ("5 s", "E103", "'separation' in layer L expects a length, found 's' (a time)"),
         ("5", "E104", "expected a unit after 5"),
     ],

@@ -31,10 +31,20 @@ def test_head_on_global_layer_samples_too_rarely(build: Builder) -> None:
 
 def test_single_level_margin_has_no_setpoint_radius(build: Builder) -> None:
     ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
-    rough = build.layer("rough", 30, 8)  # separation on by default: single-level, 2 aircraft
+    # at the samples only (`separation samples`, the thesis's semantics)
+    rough = dataclasses.replace(build.layer("rough", 30, 8), separation_samples=True)
     [found] = check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
     # √(9.26² + 6²) = 11.03 km.
     assert found.message.endswith("holding 9.26 km would need a 11.03 km constraint (eq. 34)")
+
+
+def test_separation_on_keeps_the_margin_a_single_level_layer_needs(build: Builder) -> None:
+    """`separation on` on a layer that flies the aircraft keeps eq. 34's margin itself."""
+    ac = [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
+    rough = build.layer("rough", 30, 8)  # separation on by default: single-level, 2 aircraft
+    assert not list(
+        check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
+    )
 
 
 def test_closest_approach_holds_separation_between_samples(build: Builder) -> None:
@@ -296,7 +306,7 @@ def test_a_global_layer_over_a_separating_local_layer_is_not_judged(build: Build
 def test_the_w230_hint_names_the_layers_that_would_inherit_the_margin() -> None:
     found = lint_text(
         HEAD_ON
-        + ROUGH.replace("20 s", "30 s")
+        + ROUGH.replace("20 s", "30 s").replace(" }", "  separation samples }")
         + "layer fine extends rough { period 10 s }\n"
         + "layer own extends rough { period 10 s  separation on }\n"
         + "controller sl { layer rough }\ncontroller f { layer fine }\ncontroller o { layer own }\n"

@@ -279,9 +279,9 @@ def four_aircraft(minutes: int, delay: str | None = None) -> Scenario:
     source = (EXAMPLES / "scenario6_four_aircraft.atc").read_text()
     source = source.replace("duration    45 min", f"duration    {minutes} min", 1)
     if delay is not None:
-        rough = "    separation  on\n"
+        rough = "    right_of_way off"
         assert rough in source
-        source = source.replace(rough, f"    separation  on\n    delay       {delay}\n", 1)
+        source = source.replace(rough, f"    delay       {delay}\n{rough}", 1)
     scenario = compile_scenario(source, "scenario6_four_aircraft.atc")
     if delay is not None:
         assert all(not layer.delay.off for layer in scenario.layers)
@@ -398,7 +398,7 @@ def two_head_on_pairs(minutes: int, delay: str | None) -> Scenario:
     )
     source = source.replace(pair, pair + north, 1)
     if delay is not None:
-        rough = "separation on                 # this layer enforces"
+        rough = "separation samples            # pairwise separation (eq. 11)"
         assert rough in source
         source = source.replace(rough, f"delay {delay}\n    {rough}", 1)
     return compile_scenario(source, "head_on.atc")
