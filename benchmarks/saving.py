@@ -45,8 +45,6 @@ import json
 import math
 import os
 import platform
-import signal
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -56,6 +54,7 @@ from typing import Any
 
 import numpy as np
 from checkout import describe
+from spawn import run_atcctl
 
 from atcctl.io.jsonenc import jsonable
 from atcctl.model.comparison import add_reductions, merge_repeats, reduction
@@ -74,7 +73,6 @@ BUDGET_S = 900.0
 REPEATS = 3  # a point that ran to the end in less than REPEAT_BELOW_S runs this often: medians
 REPEAT_BELOW_S = 60.0
 NOISE = 0.2  # run-to-run spread of eq. 29 on this machine (benchmarks/results.py's, measured)
-GRACE_S = 60.0  # after the budget, how long a point may take to stop and print what ran
 
 KM = 1000.0
 SEPARATION_M = 5 * 1852.0  # the scenario's δ, written `5 nm` in the files
@@ -330,68 +328,16 @@ def arrived(doc: ResultDocument) -> int:
     return sum(a.arrival_time_s is not None for a in doc.metrics.aircraft)
 
 
-# this checkout's command line, whichever atcctl the environment has installed
-_ENTRY = "from atcctl.cli import main; main()"
-
-
-def _environment() -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    return env
-
-
 def run_point(point: Point, budget_s: float) -> Point:
-    """Run ``point`` in a process of its own; after ``budget_s`` it is asked to stop."""
-    cmd = [sys.executable, "-c", _ENTRY, "run", str(point.file)]
-    cmd += ["--controller", point.controller, "--json", "--out", str(point.log)]
+    """Run ``point`` in a process of its own (benchmarks/spawn.py); after ``budget_s`` it is
+    asked to stop. Raises KeyboardInterrupt, once the point is filled in, on Ctrl-C."""
     point.budget_s = budget_s
-    start = time.perf_counter()
-    # a session of its own: Ctrl-C at the terminal reaches this script only, which passes it on
-    child = subprocess.Popen(
-        cmd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=_environment(),
-        start_new_session=True,
-    )
-    status = "ok"
-    try:
-        out, err = child.communicate(timeout=budget_s)
-    except (subprocess.TimeoutExpired, KeyboardInterrupt) as e:
-        status = "over budget" if isinstance(e, subprocess.TimeoutExpired) else "interrupted"
-        out, err = _stop(child)
-    point.wall_s = time.perf_counter() - start
-    point.result = _document(out)
-    if status == "ok" and child.returncode != 0:
-        status = "failed"
-    if status != "ok" or point.result is None:
-        lines = [line for line in err.splitlines() if line.strip()]
-        point.message = lines[-1].strip() if lines else f"exit status {child.returncode}"
-    point.status = status
-    if status == "interrupted":
+    outcome = run_atcctl(point.file, point.controller, point.log, budget_s)
+    point.status, point.wall_s = outcome.status, outcome.wall_s
+    point.result, point.message = outcome.result, outcome.message
+    if outcome.status == "interrupted":
         raise KeyboardInterrupt
     return point
-
-
-def _stop(child: subprocess.Popen[str]) -> tuple[str, str]:
-    """Ask the run to stop as Ctrl-C does (it ends its current instant, closes its log and
-    prints its figures); kill it if it has not after :data:`GRACE_S`."""
-    child.send_signal(signal.SIGINT)
-    try:
-        return child.communicate(timeout=GRACE_S)
-    except subprocess.TimeoutExpired:
-        child.kill()
-        return child.communicate()
-
-
-def _document(out: str) -> ResultDocument | None:
-    try:
-        doc = json.loads(out)
-        return ResultDocument.from_json(doc["results"][0])
-    except (ValueError, KeyError, IndexError, TypeError):
-        return None
 
 
 def run_repeats(point: Point, budget_s: float, repeats: int) -> Point:
