@@ -5,8 +5,9 @@ the plots, and per scenario whether the thesis's finding holds here, computed fr
     python benchmarks/results.py --only head_on scenario1_static
 
 The page says how long the whole run took, on which machine, and from which commit. The saving
-curve's section is benchmarks/saving.py's (examples/results/saving.md), included as it was last
-written: that benchmark runs far longer than this page, and says its own commit.
+curve's section is benchmarks/saving.py's (examples/results/saving.md), and the experiment plan's
+benchmarks/traffic.py's (examples/results/traffic.md), included as they were last written: those
+benchmarks run far longer than this page, and say their own commits.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 from checkout import describe
+from traffic import TITLE as TRAFFIC_TITLE
 
 from atcctl.check import check_file
 from atcctl.io.mcap_log import LoggedRun, read_log
@@ -659,6 +661,15 @@ def saving_curve() -> Section | None:
     return Section("The saving curve", fragment.read_text(encoding="utf-8").splitlines())
 
 
+def traffic_plan() -> Section | None:
+    """benchmarks/traffic.py's section, as that wrote it (the experiment plan runs for an hour or
+    more: it is not re-run here); None when it has not been run."""
+    fragment = OUT / "traffic.md"
+    if not fragment.is_file():
+        return None
+    return Section(TRAFFIC_TITLE, fragment.read_text(encoding="utf-8").splitlines())
+
+
 SECTIONS: dict[str, Callable[[], Section | None]] = {
     "scenario1_static": scenario1,
     "scenario2_weights": scenario2,
@@ -669,6 +680,7 @@ SECTIONS: dict[str, Callable[[], Section | None]] = {
     "head_on": head_on,
     "saving": where_saving,
     "saving_curve": saving_curve,
+    "traffic": traffic_plan,
 }
 
 
