@@ -13,10 +13,16 @@ whether blc-sep and sl-ac meet the issue's Done-when. Run by hand:
 examples/head_on.atc's layers and controllers, unchanged (as examples/encounter.atc is):
 
 - *phase II*: ``encounter pair`` of two aircraft at 200 m/s whose straight flights meet at the
-  centre after 5 min (examples/encounter.atc's geometry), at relative angles 15° to 180° in 15°
-  steps, and an overtake: angle 0° at 180 and 220 m/s (the faster catches up from 12 km
-  behind). The head-on layers fix the speed at 200 m/s (``accel 0``): each aircraft of the
-  overtake keeps its own speed, and lint says so (W207).
+  centre after 10 min, at relative angles 15° to 180° in 15° steps, and an overtake: angle 0°
+  at 180 and 220 m/s (the faster catches up from 24 km behind). The head-on layers fix the
+  speed at 200 m/s (``accel 0``): each aircraft of the overtake keeps its own speed, and lint
+  says so (W207). Each destination is as far beyond the centre as the start is before it, so
+  at 15° the two destinations are 2 · 120 km · sin 7.5° = 31 km apart (3.4 δ). With
+  examples/encounter.atc's 5 min they are 16 km apart, and the 15° to 45° encounters became a
+  merge at the destinations (a first run here): blc-sep and sl-ac each pushed one aircraft
+  out beside the other's destination, 18 to 33 km to the side of its own, and it circled its
+  destination at 20 to 35 km (the turn radius at 200 m/s and 0.5 deg/s is 23 km) until the
+  run's end without reaching the 5 km arrival circle.
 - *circles*: ``circle ring`` of 2, 3, 4, 6, 8, 12 and 16 aircraft at 200 m/s on a 60 km circle
   (examples/circle.atc's), all at the centre at 300 s; 16 start 23 km apart.
 - *phase III*: ``traffic sector`` of 5, 10, 20 and 40 aircraft, seeds 0 to 9, at 200 m/s
@@ -185,7 +191,7 @@ class Case:
 
 def encounter(angle_deg: int) -> Case:
     block = (
-        f"encounter pair {{ angle {angle_deg} deg  speed 200 m/s  time_to_conflict 5 min  "
+        f"encounter pair {{ angle {angle_deg} deg  speed 200 m/s  time_to_conflict 10 min  "
         "offset 0 nm }"
     )
     return Case("phase2", f"angle-{angle_deg:03d}", f"{angle_deg}°", 2, angle_deg, block)
@@ -194,7 +200,7 @@ def encounter(angle_deg: int) -> Case:
 def overtake() -> Case:
     slow, fast = OVERTAKE
     block = (
-        f"encounter pair {{ angle 0 deg  speed {slow} .. {fast} m/s  time_to_conflict 5 min  "
+        f"encounter pair {{ angle 0 deg  speed {slow} .. {fast} m/s  time_to_conflict 10 min  "
         "offset 0 nm }"
     )
     return Case("phase2", "overtake", f"overtake {slow}/{fast} m/s", 2, 0.0, block)
@@ -878,7 +884,7 @@ def section(
     wall = sum(r.wall_s for r in book.runs if not math.isnan(r.wall_s))
     lines = [
         "The issue's experiment plan (`python benchmarks/traffic.py`; its docstring says how each "
-        "case is made): phase II, two aircraft at 200 m/s meeting after 5 min at relative "
+        "case is made): phase II, two aircraft at 200 m/s meeting after 10 min at relative "
         "angles 15° to 180° in 15° steps, and an overtake at 180 and 220 m/s; circle problems "
         "of 2 to 16 aircraft on a 60 km circle; phase III, random traffic of 5 to 40 aircraft "
         "through an 80 km sector, entering over 10 minutes, 10 seeds each. Every case is a file "
