@@ -7,6 +7,7 @@ whether blc-sep and sl-ac meet the issue's Done-when. Run by hand:
     python benchmarks/traffic.py                          # the whole plan (hours, at 40 aircraft)
     python benchmarks/traffic.py --only phase2 circles --max-n 12
     python benchmarks/traffic.py --only phase3 --max-n 10 --seeds 3
+    python benchmarks/traffic.py --only phase3 --min-n 40 --seeds 3-5    # more, kept with the rest
     python benchmarks/traffic.py --render                 # the page and the plots from the JSON
 
 **Cases.** Each case is a file of its own, written with the language's generator blocks and
@@ -222,11 +223,12 @@ def traffic(n: int, seed: int) -> Case:
 def plan(
     families: Iterable[str] = FAMILIES,
     max_n: int = max(DENSITIES),
-    seeds: int = SEEDS,
+    seeds: int | Sequence[int] = SEEDS,
     min_n: int = 2,
 ) -> list[Case]:
     """The cases of ``families``: phase II whole, circles and phase III of ``min_n`` to
-    ``max_n`` aircraft, phase III with seeds 0 to ``seeds`` − 1."""
+    ``max_n`` aircraft, phase III with seeds 0 to ``seeds`` − 1 (or those listed)."""
+    drawn = range(seeds) if isinstance(seeds, int) else seeds
     cases: list[Case] = []
     for family in families:
         if family == "phase2":
@@ -235,7 +237,7 @@ def plan(
             cases += [circle(n) for n in CIRCLE_COUNTS if min_n <= n <= max_n]
         elif family == "phase3":
             sizes = [n for n in DENSITIES if min_n <= n <= max_n]
-            cases += [traffic(n, s) for n in sizes for s in range(seeds)]
+            cases += [traffic(n, s) for n in sizes for s in drawn]
         else:
             raise ValueError(f"no family {family!r}: choose from {', '.join(FAMILIES)}")
     return cases
@@ -998,6 +1000,19 @@ def write_page(book: Book, about: dict[str, Any], out: Path) -> Path:
     return md
 
 
+def seed_list(text: str) -> int | list[int]:
+    """``--seeds``: a count (seeds 0 to N − 1), a range A-B (inclusive) or a list A,B,…"""
+    try:
+        if "-" in text:
+            first, last = (int(x) for x in text.split("-"))
+            return list(range(first, last + 1))
+        if "," in text:
+            return [int(x) for x in text.split(",") if x.strip()]
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N, A-B or A,B,…, found {text!r}") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--only", nargs="+", choices=FAMILIES, help="these families (default all)")
@@ -1008,7 +1023,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--min-n", type=int, default=2, help="circles and phase III from this many (default 2)"
     )
     parser.add_argument(
-        "--seeds", type=int, default=SEEDS, help="phase III seeds 0 to N-1 (default %(default)s)"
+        "--seeds",
+        type=seed_list,
+        default=SEEDS,
+        help="phase III seeds: N for 0 to N-1 (default %(default)s), or A-B, or A,B,…",
     )
     parser.add_argument(
         "--controllers", default=",".join(CONTROLLERS), help="comma-separated (default %(default)s)"

@@ -4,6 +4,7 @@ figures made by hand, and the page and plots rendered from a small traffic.json.
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from traffic import (
     not_run,
     plan,
     save,
+    seed_list,
     splice,
     traffic,
     write_case,
@@ -296,3 +298,10 @@ def test_the_section_is_spliced_into_the_page_and_replaced(tmp_path: Path) -> No
     assert page.read_text(encoding="utf-8") == (
         "# Results\n\n## A\n\nb\n\n## The saving curve\n\ns\n\n## Plan\n\ntwo\nlines\n"
     )
+
+
+def test_seeds_are_a_count_a_range_or_a_list() -> None:
+    assert seed_list("3") == 3 and seed_list("3-5") == [3, 4, 5] and seed_list("0,7") == [0, 7]
+    assert [c.seed for c in plan(["phase3"], min_n=40, seeds=seed_list("3-5"))] == [3, 4, 5]
+    with pytest.raises(argparse.ArgumentTypeError, match="expected N, A-B or A,B"):
+        seed_list("many")
