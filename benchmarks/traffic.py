@@ -709,32 +709,52 @@ def sentence(book: Book, family: str, controller: str) -> str:
     runs = [r for k in book.family(family) if (r := book.run(k.key, controller)) is not None]
     if not runs:
         return f"**{controller}**: not run."
-    failing: dict[str, list[str]] = {}
-    passed = []
+    failing: dict[str, list[Case]] = {}
+    passed: list[Case] = []
     for r in runs:
         v = book.verdict(r)
         assert v is not None
-        label = book.cases[r.case].label
+        case = book.cases[r.case]
         if v.passed:
-            passed.append(label)
+            passed.append(case)
         for word in v.failures():
-            failing.setdefault(word, []).append(label)
+            failing.setdefault(word, []).append(case)
     head = f"**{controller}** meets the Done-when in {len(passed)} of {len(runs)} cases"
-    head += f" ({_cases_text(passed)})" if passed and len(passed) < len(runs) else ""
+    if passed and len(passed) < len(runs):
+        head += f" ({labels(passed)})"
+    easy = [c for c in passed if book.written.get(c.key, {}).get("conflicts") == 0]
+    if easy:
+        head += f", {len(easy)} of them without a conflict to resolve"
     if not failing:
         return head + "."
-    parts = [f"{word}: {_cases_text(labels)}" for word, labels in failing.items()]
+    parts = [f"{word}: {labels(cases)}" for word, cases in failing.items()]
     text = head + "; " + "; ".join(parts) + "."
     figs = [f for r in runs if (f := r.figures) is not None and f.los]
     if figs:
         deepest = max(f.deepest_m for f in figs)
+        shallow = sum(f.deepest_m <= EQ32_M for f in figs)
+        some = "the one run with any" if len(figs) == 1 else f"the {len(figs)} runs with any"
+        if len(figs) > 1:
+            some = ("every one of " if shallow == len(figs) else f"{shallow} of ") + some
         text += f" Its losses of separation are at most {depth(deepest)} deep" + (
-            f", within the {EQ32_M:.0f} m that eq. 32 allows between the samples of a 10 s "
-            "layer that keeps δ at its samples only (as the head-on example's do)."
-            if deepest <= EQ32_M
+            f"; in {some}, no deeper than the {EQ32_M:.0f} m that eq. 32 allows between the "
+            "samples of a 10 s layer that keeps δ at its samples only (as the head-on "
+            "example's do)."
+            if shallow
             else "."
         )
     return text
+
+
+def labels(cases: Sequence[Case]) -> str:
+    """The cases as the page names them; phase III's seeds by density."""
+    if not all(c.family == "phase3" for c in cases):
+        return _cases_text([c.label for c in cases])
+    by_n: dict[int, list[int | None]] = {}
+    for c in cases:
+        by_n.setdefault(c.n, []).append(c.seed)
+    words = [f"{n} aircraft (seed{'s' if len(s) > 1 else ''} {_seeds(s)})" for n, s in by_n.items()]
+    return _cases_text(words)
 
 
 def not_run(book: Book, controllers: Sequence[str]) -> list[str]:
@@ -770,10 +790,15 @@ def not_run(book: Book, controllers: Sequence[str]) -> list[str]:
 
 
 def _seeds(seeds: Sequence[int | None]) -> str:
+    """Runs of three or more consecutive seeds as A–B: 1, 3–6, 9."""
     s = sorted(x for x in seeds if x is not None)
-    if s == list(range(s[0], s[-1] + 1)) and len(s) > 2:
-        return f"{s[0]}–{s[-1]}"
-    return ", ".join(map(str, s))
+    groups: list[list[int]] = []
+    for x in s:
+        if groups and x == groups[-1][-1] + 1:
+            groups[-1].append(x)
+        else:
+            groups.append([x])
+    return ", ".join(f"{g[0]}–{g[-1]}" if len(g) > 2 else ", ".join(map(str, g)) for g in groups)
 
 
 # --- the plots ---------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from traffic import (
     circle,
     encounter,
     judge,
+    labels,
     load,
     not_run,
     plan,
@@ -270,9 +271,9 @@ def test_the_page_and_the_plots_are_rendered_from_the_json(tmp_path: Path) -> No
     assert "fail: LoS |" in text  # sl-ac, 0.3 m deep
     assert "| 5 · seed 1 | 1 | sl-ac | over budget (> 600 s), stopped at 300 s |" in text
     assert "**blc-sep** meets the Done-when in 2 of 2 cases." in text
-    assert "**sl-ac** meets the Done-when in 0 of 2 cases; LoS: 5 · seed 0" in text
-    assert "did not run to the end: 5 · seed 1" in text
-    assert "within the 219 m that eq. 32 allows" in text
+    assert "**sl-ac** meets the Done-when in 0 of 2 cases; LoS: 5 aircraft (seed 0)" in text
+    assert "did not run to the end: 5 aircraft (seed 1)" in text
+    assert "in the one run with any, no deeper than the 219 m that eq. 32" in text
     # the rest of the plan is named as not run
     assert "Phase II: not run: 15°, 30°, 45°" in text
     assert "Phase III: not run: 5 aircraft seeds 2–9, 10 aircraft seeds 0–9" in text
@@ -305,3 +306,9 @@ def test_seeds_are_a_count_a_range_or_a_list() -> None:
     assert [c.seed for c in plan(["phase3"], min_n=40, seeds=seed_list("3-5"))] == [3, 4, 5]
     with pytest.raises(argparse.ArgumentTypeError, match="expected N, A-B or A,B"):
         seed_list("many")
+
+
+def test_phase_3_cases_are_named_by_density_with_their_seeds() -> None:
+    cases = [traffic(5, s) for s in (1, 3, 4, 5, 6, 9)] + [traffic(10, 2)]
+    assert labels(cases) == "5 aircraft (seeds 1, 3–6, 9) and 10 aircraft (seed 2)"
+    assert labels([encounter(15), encounter(30)]) == "15° and 30°"
