@@ -18,25 +18,29 @@ examples/head_on.atc's layers and controllers, unchanged (as examples/encounter.
   at 180 and 220 m/s (the faster catches up from 24 km behind). The head-on layers fix the
   speed at 200 m/s (``accel 0``): each aircraft of the overtake keeps its own speed, and lint
   says so (W207). Each destination is as far beyond the centre as the start is before it, so
-  at 15° the two destinations are 2 · 120 km · sin 7.5° = 31 km apart (3.4 δ). With
-  examples/encounter.atc's 5 min they are 16 km apart, and the 15° to 45° encounters became a
-  merge at the destinations (a first run here): blc-sep and sl-ac each pushed one aircraft
-  out beside the other's destination, 18 to 33 km to the side of its own, and it circled its
-  destination at 20 to 35 km (the turn radius at 200 m/s and 0.5 deg/s is 23 km) until the
-  run's end without reaching the 5 km arrival circle.
+  at 15° the two destinations are 2 · 120 km · sin 7.5° = 31 km apart (3.4 δ); with
+  examples/encounter.atc's 5 min they would be 16 km apart, and a shallow encounter would be
+  resolved at the destinations.
 - *circles*: ``circle ring`` of 2, 3, 4, 6, 8, 12 and 16 aircraft at 200 m/s on a 60 km circle
   (examples/circle.atc's), all at the centre at 300 s; 16 start 23 km apart.
 - *phase III*: ``traffic sector`` of 5, 10, 20 and 40 aircraft, seeds 0 to 9, at 200 m/s
   through examples/traffic.atc's sector without its forbidden areas: radius 80 km, entries over
-  the first 10 minutes, 10 nm apart at every entry and exit. A fixed sector, so that the count
-  is the density: 5 aircraft give one or two conflicts if nobody acts, 40 about 120 pairs (one
-  aircraft per 500 km² in the sector at the peak); traffic.atc's spacing keeps every entry
-  resolvable, which the scenario's 5 nm would not.
+  the first 10 minutes, 10 nm apart at every entry and exit (traffic.atc's spacing: no two
+  aircraft enter or leave within 2 δ of each other). A fixed sector, so that the count is the
+  density: over seeds 0 to 9, 5 aircraft give 0 to 3 conflicts if nobody acts, 10 give 4 to
+  11, 20 give 22 to 37 and 40 give 104 to 129.
 
 Each file's duration is 1.25 × its longest direct flight + 5 min, in whole minutes (the run
-ends when every aircraft has arrived). **Controllers**: ``none`` and ``mvp`` are built in
-(BlueSky's settings, within blc's bounds: ±0.5 deg/s at 200 m/s), ``blc-sep`` and ``sl-ac`` are
-the files' own (head_on.atc's scenario 8 and its baseline).
+ends when every aircraft has arrived); the table says how far from its destination the farthest
+aircraft that had not arrived ended. Measured at commit 5b01568: the three phase II runs that
+left an aircraft out (blc-sep at 15° and 45°, sl-ac at 15°; the aircraft circles its
+destination, outside its 5 km arrival circle: the turn radius at 200 m/s and 0.5 deg/s is
+23 km), run for 90 min instead of 30, still had not brought it in (14 to 36 km out at the
+end): the duration does not decide it.
+
+**Controllers**: ``none`` and ``mvp`` are built in (BlueSky's settings, within blc's bounds:
+±0.5 deg/s at 200 m/s), ``blc-sep`` and ``sl-ac`` are the files' own (head_on.atc's scenario 8
+and its baseline).
 
 **Runs.** Each point is ``atcctl run FILE --controller C --workers 1 --json --out LOG`` in a
 process of its own with this checkout's code (benchmarks/spawn.py), stopped after ``--budget``
@@ -303,6 +307,7 @@ class Figures:
     delay_s: float
     cpu_s: float
     worst_ratio: float  # the longest solve's CPU time over its period, the worst layer
+    farthest_m: float = math.nan  # of the aircraft that did not arrive, the farthest at the end
 
     @property
     def extra_share(self) -> float:
@@ -337,6 +342,9 @@ def figures(result: ResultDocument, n: int, complete: bool) -> Figures:
         delay_s=sum(a.delay_s or 0.0 for a in landed),
         cpu_s=result.compute.cpu_total_s,
         worst_ratio=max((x.cpu_realtime_margin for x in result.compute.layers), default=math.nan),
+        farthest_m=max(
+            (a.final_distance_m for a in m.aircraft if a.arrival_time_s is None), default=math.nan
+        ),
     )
 
 
@@ -448,6 +456,7 @@ class Run:
                 "deepest_los_m": f.deepest_m,
                 "closest_m": f.closest_m,
                 "closest_over_delta": f.closest_delta,
+                "farthest_not_arrived_m": f.farthest_m,
                 "extra_path_m": f.extra_m,
                 "extra_path_share": f.extra_share,
                 "delay_s": f.delay_s,
@@ -604,7 +613,7 @@ class Book:
             closest,
             f"{_plain(f.extra_m / KM)} km{share}",
             "—" if math.isnan(versus) else "∞" if math.isinf(versus) else f"{_plain(versus)}×",
-            f"{f.arrived}/{f.n}",
+            f"{f.arrived}/{f.n}" + ("" if f.arrived == f.n else f" ({km(f.farthest_m)} out)"),
             "—" if math.isnan(f.compute_ms) else f"{f.compute_ms:.3g} ms",
             ratio(f.worst_ratio),
             "—" if verdict is None else verdict.text(),
@@ -1033,9 +1042,12 @@ def seed_list(text: str) -> int | list[int]:
             return list(range(first, last + 1))
         if "," in text:
             return [int(x) for x in text.split(",") if x.strip()]
-        return int(text)
+        count = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected N, A-B or A,B,…, found {text!r}") from None
+    if count < 1:
+        raise argparse.ArgumentTypeError("a count of seeds is at least 1 (seed 0 alone: 0-0)")
+    return count
 
 
 def main(argv: Sequence[str] | None = None) -> int:

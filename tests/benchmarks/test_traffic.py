@@ -306,6 +306,8 @@ def test_seeds_are_a_count_a_range_or_a_list() -> None:
     assert [c.seed for c in plan(["phase3"], min_n=40, seeds=seed_list("3-5"))] == [3, 4, 5]
     with pytest.raises(argparse.ArgumentTypeError, match="expected N, A-B or A,B"):
         seed_list("many")
+    with pytest.raises(argparse.ArgumentTypeError, match=r"seed 0 alone: 0-0"):
+        seed_list("0")  # not "no seeds"
 
 
 def test_phase_3_cases_are_named_by_density_with_their_seeds() -> None:
