@@ -856,10 +856,14 @@ def plot_family(book: Book, family: str, controllers: Sequence[str], path: Path)
                 continue
             plotted += [p[1] for p in points]
             hollow = [p for p in points if not p[3].complete]
-            whole = [p for p in points if p[3].complete]
+            whole = sorted((p for p in points if p[3].complete), key=lambda p: p[0])
+            xs_line, ys_line = [p[0] for p in whole], [p[1] for p in whole]
+            if family == "phase2" and whole and whole[0][2] == 0:  # the overtake: no line to 15°
+                xs_line.insert(1, math.nan)
+                ys_line.insert(1, math.nan)
             ax.plot(
-                [p[0] for p in whole],
-                [p[1] for p in whole],
+                xs_line,
+                ys_line,
                 "o" if family == "phase3" else "o-",
                 color=colour(j),
                 markersize=4 if family == "phase3" else 5,
@@ -935,9 +939,9 @@ def section(
         "simulated minute; max solve / period the longest solve's CPU time over its period "
         "(worst layer). The Done-when, judged for blc-sep and sl-ac: phase II and circles, no "
         "LoS, every aircraft arrived, closest approach at most 1.1 δ, extra path no more than "
-        "MVP's (to 1 m); phase III, no LoS and every aircraft arrived. Measured at commit "
-        f"{', '.join(commits)}, {when}, {about['machine']}; the {len(book.runs)} runs took "
-        f"{wall:.0f} s of wall time in all.",
+        "MVP's (to 1 m); phase III, no LoS and every aircraft arrived. Measured at "
+        f"{'commit' if len(commits) == 1 else 'commits'} {', '.join(commits)}, {when}, "
+        f"{about['machine']}; the {len(book.runs)} runs took {wall:.0f} s of wall time in all.",
         "",
         *summary(book, controllers),
     ]
