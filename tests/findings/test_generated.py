@@ -55,9 +55,9 @@ def test_separation_on_both_levels_resolves_what_the_global_level_alone_does_not
     delta = scenario.settings.separation_m
     # scenario 7's finding: the decentralised local layers lose separation (eq. 33) ...
     assert min_separation(blc.metrics) < delta - 1000.0
-    # ... scenario 8's: with separation on both levels it holds at the samples, and between
-    # them it dips at most eq. 32's few metres
-    assert min_separation(blc_sep.metrics) >= delta - 50.0
+    # ... scenario 8's: with separation on both levels it holds, and with `separation on`'s
+    # margin on the local layer (eq. 34) between the samples too
+    assert min_separation(blc_sep.metrics) >= delta - 1e-3
 
 
 def test_a_generated_scenario_flies_as_its_expansion() -> None:
