@@ -747,8 +747,8 @@ def sentence(book: Book, family: str, controller: str) -> str:
             some = ("every one of " if shallow == len(figs) else f"{shallow} of ") + some
         text += f" Its losses of separation are at most {depth(deepest)} deep" + (
             f"; in {some}, no deeper than the {EQ32_M:.0f} m that eq. 32 allows between the "
-            "samples of a 10 s layer that keeps δ at its samples only (as the head-on "
-            "example's do)."
+            "samples of a 10 s layer that keeps δ at its samples only (`separation samples`; "
+            "`separation on` keeps eq. 34's margin there: such a dip is an elastic solve's)."
             if shallow
             else "."
         )
