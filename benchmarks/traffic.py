@@ -32,11 +32,11 @@ examples/head_on.atc's layers and controllers, unchanged (as examples/encounter.
 
 Each file's duration is 1.25 × its longest direct flight + 5 min, in whole minutes (the run
 ends when every aircraft has arrived); the table says how far from its destination the farthest
-aircraft that had not arrived ended. Measured at commit 5b01568: the three phase II runs that
-left an aircraft out (blc-sep at 15° and 45°, sl-ac at 15°; the aircraft circles its
-destination, outside its 5 km arrival circle: the turn radius at 200 m/s and 0.5 deg/s is
-23 km), run for 90 min instead of 30, still had not brought it in (14 to 36 km out at the
-end): the duration does not decide it.
+aircraft that had not arrived ended. Measured on the phase II files of the run that
+examples/results/traffic.json holds (2026-12-18): the three runs that left an aircraft out
+(blc-sep at 15° and 45°, sl-ac at 15°; it circles its destination outside its 5 km arrival
+circle, and the turn radius at 200 m/s and 0.5 deg/s is 23 km), run for 90 min instead of 30,
+still had not brought it in (14 to 36 km out at the end): the duration does not decide it.
 
 **Controllers**: ``none`` and ``mvp`` are built in (BlueSky's settings, within blc's bounds:
 ±0.5 deg/s at 200 m/s), ``blc-sep`` and ``sl-ac`` are the files' own (head_on.atc's scenario 8
