@@ -364,7 +364,7 @@ class Values:
                 "E103",
                 f"'{spec.name}' in {self.owner} is a plain number, found the unit '{num.unit}'",
                 num.unit_span,
-                f"remove the unit: {spec.example}",
+                f"remove the unit: {spec.name} {num.text}",
             )
             return None
         return num
@@ -408,11 +408,19 @@ class Values:
         if not self._finite(spec, num):
             return None
         if unit is None:
+            # the value as written with the example's unit (a range's bound alone would be
+            # half the fix: there the example stands)
+            unit_of_example = spec.example.split()[-1]
+            fix = (
+                f"{spec.name} {num.text} {unit_of_example}"
+                if spec.kind is ValueKind.QUANTITY and unit_of_example in UNITS
+                else spec.example
+            )
             self.report.error(
                 "E104",
                 f"expected a unit after {num.text}, e.g. {EXAMPLES[dim]}",
                 num.number_span,
-                f"'{spec.name}' in {self.owner} is {article(str(dim))}: write {spec.example}",
+                f"'{spec.name}' in {self.owner} is {article(str(dim))}: write {fix}",
             )
             return None
         u = UNITS.get(unit)

@@ -494,3 +494,14 @@ def test_a_bad_delay_is_an_error_at_its_value(
     assert d.span is not None and (d.span.path, d.span.line) == ("t.atc", 2)
     column = 1 + len("layer L { period 30 s horizon 4 speed 200 m/s turn ±0.5 deg/s delay ")
     assert d.span.column == (column + value.index(" ") + 1 if code == "E103" else column)
+
+
+def test_a_unit_error_s_hint_keeps_the_value_written() -> None:
+    """The fix in the hint is the user's own number (issue 14's friction: `horizon 12 s` was
+    told "remove the unit: horizon 16", `period 10` "write period 60 s")."""
+    text = AC + "layer L { period 10  horizon 12 s  speed 200 m/s  turn ±0.5 deg/s }\n"
+    hints = {
+        d.code: d.hint for d in compile_source(text + "controller c { layer L }\n", "t").diagnostics
+    }
+    assert hints["E104"] == "'period' in layer L is a time: write period 10 s"
+    assert hints["E103"] == "remove the unit: horizon 12"
