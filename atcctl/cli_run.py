@@ -25,7 +25,7 @@ from atcctl.cli_common import (
     internal_error,
 )
 from atcctl.control.pool import usable_cores
-from atcctl.diagnostics import summary_line
+from atcctl.diagnostics import Severity, summary_line
 from atcctl.io.format import LogBusyError, LogWriteError
 from atcctl.io.mcap_log import LogError, LoggedRun, read_log
 from atcctl.lang.compile import compile_source
@@ -57,6 +57,15 @@ def _load(path: Path, err: Console) -> Scenario:
             f"{report.path}: {summary_line(list(report.diagnostics))}; fix the errors first "
             f"(atcctl lint {report.path})",
             EXIT_ERRORS,
+        )
+    warnings = sorted({d.code for d in report.diagnostics if d.severity is Severity.WARNING})
+    if warnings:
+        # a run goes on with warnings, but says so: W231 is a layer that may lose separation
+        count = sum(d.severity is Severity.WARNING for d in report.diagnostics)
+        err.print(
+            f"{report.path}: {count} warning{'s' if count != 1 else ''} ({', '.join(warnings)}); "
+            f"atcctl lint {report.path} explains them",
+            highlight=False,
         )
     return report.scenario
 

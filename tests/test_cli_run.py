@@ -76,6 +76,10 @@ def test_run_exits_0_and_prints_the_summary(head_on_run: tuple[Result, Path]) ->
     assert "interrupted" not in out
     assert f"log: {log}" in out
     assert read_log(log).complete
+    # the file's warnings are not lint's alone: run names them on stderr (issue 14's friction)
+    assert f"{HEAD_ON}: 3 warnings (W230, W231); atcctl lint {HEAD_ON} explains them" in (
+        result.stderr.replace("\n", "")
+    )
 
 
 def test_report_prints_what_run_printed(head_on_run: tuple[Result, Path]) -> None:
