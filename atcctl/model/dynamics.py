@@ -359,3 +359,16 @@ def position_jacobians(
     p_x[..., 0, _PHI], p_x[..., 1, _PHI] = d_dphi.imag, d_dphi.real
     position = np.stack([s[..., _X] + dq.imag, s[..., _Y] + dq.real], axis=-1)
     return position, p_x, p_u
+
+
+def straight_closest_m(
+    rel_position: npt.ArrayLike, rel_velocity: npt.ArrayLike, until_s: npt.ArrayLike
+) -> FloatArray:
+    """The closest approach (m) of pairs flying straight at constant velocity, within
+    [0, ``until_s``]: ``rel_position`` and ``rel_velocity`` (…, 2) are one aircraft's position
+    and velocity less the other's, now."""
+    r, w = _as_float(rel_position), _as_float(rel_velocity)
+    ww = np.sum(w * w, axis=-1)
+    t = np.clip(-np.sum(r * w, axis=-1) / np.where(ww > 0, ww, 1.0), 0.0, until_s)
+    closest: FloatArray = np.linalg.norm(r + w * t[..., None], axis=-1)
+    return closest

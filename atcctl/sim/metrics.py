@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from atcctl.model import dynamics
 from atcctl.model.fuel import fuel_burned_kg
 from atcctl.model.records import LayerInfo, SolveStats
 from atcctl.model.results import AircraftMetrics, Compute, Intrusion, RunMetrics, SeparationLoss
@@ -120,13 +121,19 @@ def arrival_s(path: PlantPath, j: int, destination: Array, radius_m: float, t_ms
     return float(rel.start_s[within.rows[0]] + within.entry[0])
 
 
+def _starts_and_ends(scenario: Scenario) -> tuple[Array, Array, Array]:
+    """Every aircraft's start and destination (n, 2), m, and initial speed (n,), m/s."""
+    start = np.array([[a.position.x, a.position.y] for a in scenario.aircraft])
+    end = np.array([[a.destination.x, a.destination.y] for a in scenario.aircraft])
+    speed = np.array([a.speed_mps for a in scenario.aircraft])
+    return start, end, speed
+
+
 def direct_flights(scenario: Scenario) -> tuple[Array, Array]:
     """Each aircraft's direct flight (m, s): the straight line from its start to its arrival
     circle, flown at its initial speed. What the extra path and the delay are against, and the
     flights that decide the conflicts."""
-    start = np.array([[a.position.x, a.position.y] for a in scenario.aircraft])
-    end = np.array([[a.destination.x, a.destination.y] for a in scenario.aircraft])
-    speed = np.array([a.speed_mps for a in scenario.aircraft])
+    start, end, speed = _starts_and_ends(scenario)
     length = np.maximum(np.linalg.norm(end - start, axis=1) - scenario.settings.arrival_m, 0.0)
     return length, length / speed
 
@@ -139,20 +146,14 @@ def conflicts(scenario: Scenario) -> tuple[tuple[str, str], ...]:
     if n < 2:
         return ()
     _, flight_s = direct_flights(scenario)
-    start = np.array([[a.position.x, a.position.y] for a in scenario.aircraft])
-    end = np.array([[a.destination.x, a.destination.y] for a in scenario.aircraft])
-    speed = np.array([a.speed_mps for a in scenario.aircraft])
+    start, end, speed = _starts_and_ends(scenario)
     toward = end - start
     velocity = speed[:, None] * toward / np.maximum(np.linalg.norm(toward, axis=1), 1e-9)[:, None]
     i, j = np.triu_indices(n, 1)
     together = np.minimum(
         np.minimum(flight_s[i], flight_s[j]), scenario.settings.duration_cap_ms / 1000.0
     )
-    r = start[i] - start[j]
-    w = velocity[i] - velocity[j]
-    ww = np.sum(w * w, axis=1)
-    t = np.clip(-np.sum(r * w, axis=1) / np.where(ww > 0, ww, 1.0), 0.0, together)
-    closest = np.linalg.norm(r + w * t[:, None], axis=1)
+    closest = dynamics.straight_closest_m(start[i] - start[j], velocity[i] - velocity[j], together)
     names = [a.name for a in scenario.aircraft]
     hit = np.flatnonzero(closest < scenario.settings.separation_m - BOUNDARY_M)
     return tuple((names[i[p]], names[j[p]]) for p in hit)

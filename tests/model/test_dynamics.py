@@ -361,3 +361,14 @@ def test_position_jacobians_match_finite_differences_and_the_step(method: Discre
     np.testing.assert_array_equal(p, nxt[:, :2])
     np.testing.assert_allclose(p_x, a[:, :2], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(p_u, b[:, :2], rtol=1e-12, atol=1e-9)
+
+
+def test_straight_closest_approach_within_the_interval() -> None:
+    """Head-on 10 km apart closing at 400 m/s: they meet at 25 s; by 10 s they are 6 km apart;
+    a pair moving apart is closest now; one passing 3 km abeam, at 3 km."""
+    r = np.array([[10_000.0, 0.0], [10_000.0, 0.0], [10_000.0, 0.0], [10_000.0, 3000.0]])
+    w = np.array([[-400.0, 0.0], [-400.0, 0.0], [400.0, 0.0], [-400.0, 0.0]])
+    until = np.array([100.0, 10.0, 100.0, 100.0])
+    np.testing.assert_allclose(
+        dynamics.straight_closest_m(r, w, until), [0.0, 6000.0, 10_000.0, 3000.0], atol=1e-9
+    )

@@ -236,11 +236,7 @@ def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
     p = x0[:, :2]
     track = np.stack([np.sin(x0[:, 3]), np.cos(x0[:, 3])], axis=-1)
     v = x0[:, 2:3] * track
-    r = p[i] - p[j]
-    w = v[i] - v[j]
-    ww = np.sum(w * w, axis=-1)
-    t = np.clip(-np.sum(r * w, axis=-1) / np.where(ww > 0, ww, 1.0), 0.0, horizon_s)
-    conflict = np.linalg.norm(r + w * t[:, None], axis=-1) < separation_m
+    conflict = dynamics.straight_closest_m(p[i] - p[j], v[i] - v[j], horizon_s) < separation_m
     # near-symmetric: the two reach the crossing of their tracks within a separation of each
     # other (otherwise the one that is there first has the cheaper way out, and no tie)
     cross = track[i, 0] * track[j, 1] - track[i, 1] * track[j, 0]
