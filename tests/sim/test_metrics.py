@@ -329,6 +329,11 @@ def test_arrival_time_final_distance_and_fuel_of_an_aircraft_that_left() -> None
     expected_fuel = fuel_burned_kg(t[present], np.full(present.sum(), 200.0), np.zeros(8))
     assert m1.fuel_kg == pytest.approx(float(expected_fuel), rel=1e-12)
     assert 0.0 < m1.fuel_kg < m2.fuel_kg
+    # AC1 flew its direct flight: no extra path, no delay; AC2 has not arrived: neither
+    assert m1.extra_path_m == pytest.approx(0.0, abs=MM)
+    assert m1.delay_s == pytest.approx(0.0, abs=US)
+    assert m2.direct_m == pytest.approx(295_000.0, rel=1e-12)
+    assert m2.extra_path_m is None and m2.delay_s is None
 
 
 # --- against an exact recomputation: closed forms and brute force ----------------------------
@@ -526,25 +531,6 @@ def test_extra_path_and_delay_of_a_dogleg_against_the_direct_flight() -> None:
     assert m.delay_s == pytest.approx(arrival - 125.0, abs=US)
     # the plant flew on to its arrival sample: the path length counts that, the extra path not
     assert m.arrival_path_m is not None and m.path_length_m > m.arrival_path_m + 100.0
-
-
-def test_a_direct_flight_has_no_extra_path_or_delay_and_one_not_arrived_has_neither() -> None:
-    scenario = scenario_with(
-        "aircraft AC1 { position (0, 0) km  heading 90 deg  speed 200 m/s"
-        "  destination (11.5, 0) km }\n"
-        "aircraft AC2 { position (0, 30) km  heading 90 deg  speed 200 m/s"
-        "  destination (300, 30) km }"
-    )
-    times_ms = np.arange(0, 60_001, 5000, dtype=np.int64)
-    t = times_ms / 1000.0
-    a1, a2 = straight(0.0, 0.0, EAST, 200.0, t), straight(0.0, 30_000.0, EAST, 200.0, t)
-    a1[0][times_ms > 35_000] = np.nan
-    a1[1][times_ms > 35_000] = np.nan
-    m1, m2 = aircraft_metrics(path_of(times_ms, ["AC1", "AC2"], a1, a2), scenario, [35_000, None])
-    assert m1.extra_path_m == pytest.approx(0.0, abs=MM)
-    assert m1.delay_s == pytest.approx(0.0, abs=US)
-    assert m2.direct_m == pytest.approx(295_000.0, rel=1e-12)
-    assert m2.extra_path_m is None and m2.delay_s is None
 
 
 def test_conflicts_are_the_pairs_whose_direct_flights_lose_separation() -> None:
