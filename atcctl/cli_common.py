@@ -38,6 +38,20 @@ def fail(err: Console, message: str, code: int = EXIT_USAGE) -> typer.Exit:
     return typer.Exit(code)
 
 
+def read_or_fail(file: Path, err: Console) -> str:
+    """The text of the scenario ``file``; unreadable (exit 2) or not text (exit 1), the command
+    ends with the reason."""
+    from atcctl.lang.source import read_source
+
+    try:
+        source, problems = read_source(file)
+    except OSError as e:
+        raise fail(err, f"cannot read '{file}': {e.strerror or e}") from None
+    if source is None:
+        raise fail(err, problems[0].message, EXIT_ERRORS)
+    return source
+
+
 def internal_error(path: object, exc: BaseException) -> str:
     """The one line that reports an exception atcctl raised on a file (with ``fail``, and
     ``EXIT_INTERNAL``): the file, the exception's type and its message."""

@@ -16,12 +16,12 @@ from atcctl.cli_common import (
     consoles,
     fail,
     internal_error,
+    read_or_fail,
 )
 from atcctl.diagnostics import did_you_mean, summary_line
 from atcctl.lang.expand import expand_source
 from atcctl.lang.parser import parse
 from atcctl.lang.schema import GENERATOR_KINDS
-from atcctl.lang.source import read_source
 from atcctl.model.grid import SweepError, parse_axis
 from atcctl.model.overrides import Override
 from atcctl.report.render import render
@@ -52,12 +52,7 @@ def _overrides(settings: list[str], source: str, file: Path) -> list[Override]:
 
 def expand_file(file: Path, out: Path | None, settings: list[str]) -> None:
     stdout, err = consoles()
-    try:
-        source, problems = read_source(file)
-    except OSError as e:
-        raise fail(err, f"cannot read '{file}': {e.strerror or e}") from None
-    if source is None:
-        raise fail(err, problems[0].message, EXIT_ERRORS)
+    source = read_or_fail(file, err)
     try:
         overrides = _overrides(settings, source, file)
     except SweepError as e:

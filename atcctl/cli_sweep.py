@@ -23,9 +23,9 @@ from atcctl.cli_common import (
     ensure_directory,
     fail,
     internal_error,
+    read_or_fail,
 )
 from atcctl.diagnostics import summary_line
-from atcctl.lang.source import read_source
 from atcctl.model.grid import (
     REFERENCE,
     SweepError,
@@ -66,12 +66,7 @@ def sweep_grid(
 ) -> None:
     # a sweep's table has a column per layer, and with repeats a range under each figure
     stdout, err = consoles(width=160 if repeat <= 1 else 200)
-    try:
-        source, problems = read_source(file)
-    except OSError as e:
-        raise fail(err, f"cannot read '{file}': {e.strerror or e}") from None
-    if source is None:
-        raise fail(err, problems[0].message, EXIT_ERRORS)
+    source = read_or_fail(file, err)
     try:
         axes = parse_axes(settings)
     except SweepError as e:
