@@ -179,14 +179,7 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
     delay = v.word_or_millis("delay")
     weights = _weights(v.nested("weights"))
     sqp = _sqp(v.nested("sqp"))
-    if speed is not None and speed.low <= 0:
-        s = v.setting("speed")
-        c.error(
-            "E112",
-            f"'speed' in {owner} must be positive, found {shown(s)}",
-            s.value.span,
-            "the aircraft model needs a positive airspeed",
-        )
+    if not positive_speed(c, v, owner, speed):
         speed = None
     if "horizon" in v and "lookahead" in v:
         c.error(
@@ -241,6 +234,20 @@ def layer(c: Collector, b: ast.Block, raw: Raw) -> LayerDef | None:
         span=b.head_span,
         spans=v.spans(),
     )
+
+
+def positive_speed(c: Collector, v: Values, owner: str, speed: Range | None) -> bool:
+    """Whether the speed range read (if any) is positive; E112 at the setting if not."""
+    if speed is None or speed.low > 0:
+        return True
+    s = v.setting("speed")
+    c.error(
+        "E112",
+        f"'speed' in {owner} must be positive, found {shown(s)}",
+        s.value.span,
+        "the aircraft model needs a positive airspeed",
+    )
+    return False
 
 
 def _delay(value: str | int | None) -> Delay:

@@ -10,10 +10,10 @@ from collections.abc import Mapping
 
 from atcctl.diagnostics import Span
 from atcctl.lang import ast
-from atcctl.lang.blocks import undefined_layer
+from atcctl.lang.blocks import positive_speed, undefined_layer
 from atcctl.lang.parser import ParseResult
 from atcctl.lang.settings import Collector
-from atcctl.lang.values import Bound, Values, shown
+from atcctl.lang.values import Bound, Values
 from atcctl.model.resolve import declared_horizon, local_horizon_for, resolve_layer
 from atcctl.model.scenario import (
     BiLevel,
@@ -142,14 +142,7 @@ def reactive(c: Collector, b: ast.Block, v: Values) -> Reactive | None:
                 "remove it, or write 'kind mvp'",
             )
             broken = True
-    if speed is not None and speed.low <= 0:
-        s = v.setting("speed")
-        c.error(
-            "E112",
-            f"'speed' in {owner} must be positive, found {shown(s)}",
-            s.value.span,
-            "the aircraft model needs a positive airspeed",
-        )
+    if not positive_speed(c, v, owner, speed):
         broken = True
     bounds = None
     given = [k for k in ("speed", "accel", "turn") if k in v]
