@@ -439,6 +439,19 @@ def _solve_once(
     local_kkt = LOCAL_KKT
     previous_kkt = np.inf
     last_step = np.inf
+
+    def rescreened(plan_states: Array) -> bool:
+        """Whether ``plan_states`` bring a pair without rows near: then they join the plans
+        screened by, and the QPs from here on have those rows (the last QP's multipliers,
+        on the old rows, no longer apply)."""
+        nonlocal builder, covered, last, local_phase
+        if covered is None or not _uncovered(ocp, covered, plan_states):
+            return False
+        screen.append(plan_states)
+        builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
+        last, local_phase = None, False
+        return True
+
     while iterations < limit:
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
@@ -524,16 +537,11 @@ def _solve_once(
                 accepted = True
                 break
             t *= 0.5
-        if not accepted and covered is not None:
-            full_states = ocp.rollout(ocp.clip(inputs + du))
-            if _uncovered(ocp, covered, full_states):
-                # The step runs into pairs that the plans screened by kept apart: no row held
-                # it, and no step along it lowers the merit. The same plan's QP again, with
-                # rows for them.
-                screen.append(full_states)
-                builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
-                last, local_phase = None, False
-                continue
+        if not accepted and covered is not None and rescreened(ocp.rollout(ocp.clip(inputs + du))):
+            # The step runs into pairs that the plans screened by kept apart: no row held it,
+            # and no step along it lowers the merit. The same plan's QP again, with rows for
+            # them.
+            continue
         if curved and not accepted:
             local_kkt = 0.5 * kkt
             local_phase = False
@@ -573,11 +581,7 @@ def _solve_once(
         if opts.mode is SqpMode.RTI:
             status = SqpStatus.RTI
             break
-        if covered is not None and _uncovered(ocp, covered, states):
-            # the plan now brings a pair near that had no rows: the next QPs have them
-            screen.append(states)
-            builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
-            last, local_phase = None, False
+        rescreened(states)  # a pair the plan now brings near gets its rows in the next QPs
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
         # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step
         # near the solution) or while the KKT residual still falls fast: the merit function is
