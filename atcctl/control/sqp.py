@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
-from atcctl.control.ocp import STATE_SCALE, Array, IntArray, Ocp, QpBuilder
+from atcctl.control.ocp import INPUT_REGULARIZATION, STATE_SCALE, Array, IntArray, Ocp, QpBuilder
 from atcctl.control.ocp.geometry import give_way
 from atcctl.control.ocp.sparsity import (
     SCREEN_MARGIN_M,
@@ -51,11 +51,24 @@ WATCHDOG_STEPS = 4
 ZERO_INPUT_TOL = 1e-7  # relative to the input's bound: smaller L1-weighted inputs are exactly 0
 FEASIBLE_M = 1e-3  # a plan violating a constraint by more than this (m) is infeasible
 LOCAL_KKT = 0.1  # the KKT residual below which the QP may get the circles' curvature
-# A KKT residual falling by this factor per iteration is converging. Without the curvature
-# (Clarabel takes no indefinite Hessian) the 10-aircraft benchmark's clusters converged
-# linearly at 0.61 per QP, and at 0.6 two solves were called stalled on the way.
+# A solve whose merit no longer decreases is stalled only if its KKT residual stopped falling
+# too: the best of its last STALL_WINDOW QPs not KKT_FALLING below the best before them.
+# Without the curvature (Clarabel takes no indefinite Hessian) the 10-aircraft benchmark's
+# clusters converged linearly at 0.61 per QP, crossing traffic's at 0.74; a test of the last QP
+# alone (falling by 0.7 per QP) called such solves stalled on the way, and one whose line
+# search cut a step near the solution (the rollout's second-order change of the positions,
+# Maratos) a QP before its residual halved.
 KKT_FALLING = 0.7
+STALL_WINDOW = 3
 SCREEN_PASSES = 4  # solves with screened pair rows before one with every row within reach
+# Where full steps repeat themselves (each within ALIGNED of the last's direction), the proximal
+# weight (ocp.INPUT_REGULARIZATION) is all that bounds them: along a direction in which the
+# cost is linear — accelerations moved between steps under an active speed bound — 100- and
+# 200-aircraft traffic crept at a constant step and a constant KKT residual of 1e-5 until the
+# iteration cap. Each such step lowers the weight tenfold (to MIN_REGULARIZATION); a step the
+# line search cuts restores it.
+ALIGNED = 0.95
+MIN_REGULARIZATION = 1e-9
 CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
 
@@ -75,7 +88,7 @@ class SqpStatus(StrEnum):
 class SqpOptions:
     mode: SqpMode = SqpMode.FULL
     tolerance: float = 1e-6
-    max_iterations: int = 30
+    max_iterations: int = 50
     qp: str = DEFAULT_BACKEND
     fallback: str | None = FALLBACK_BACKEND
     restarts: int = 8  # alternative starting plans tried when a solve ends infeasible
@@ -398,7 +411,9 @@ def _solve_once(
     backend = opts.qp
     status = SqpStatus.MAX_ITERATIONS
     stagnated = False
-    watchdog: tuple[Array, Array, int] | None = None
+    # the plan saved, the steps left, and (Maratos) the line search skipped: step, merit, slope
+    watchdog: tuple[Array, Array, int, tuple[Array, float, float] | None] | None = None
+    relaxed_kkt = LOCAL_KKT  # below this KKT residual a rejected full step goes to the watchdog
     limit = 1 if opts.mode is SqpMode.RTI else opts.max_iterations
 
     def merit(u: Array, x: Array) -> float:
@@ -437,8 +452,25 @@ def _solve_once(
     last: QpResult | None = None  # the last QP's solution (its z: the curvature's multipliers)
     local_phase = False
     local_kkt = LOCAL_KKT
-    previous_kkt = np.inf
+    kkts: list[float] = []  # each QP's KKT residual at its plan
     last_step = np.inf
+    previous_du: Array | None = None
+
+    def search(
+        du: Array, phi0: float, slope: float, t: float, stop_at_full: bool
+    ) -> tuple[float, Array, Array, float, bool]:
+        """Backtracking from step ``t`` along ``du`` until Armijo's test passes (or, with
+        ``stop_at_full``, at the full step only): the step, plan, states, merit and whether
+        it passed."""
+        while True:
+            trial = ocp.clip(inputs + t * du)
+            trial_states = ocp.rollout(trial)
+            phi = merit(trial, trial_states)
+            if _armijo(phi, phi0, slope, t):
+                return t, trial, trial_states, phi, True
+            if stop_at_full or t / 2 < MIN_STEP:
+                return t, trial, trial_states, phi, False
+            t *= 0.5
 
     def rescreened(plan_states: Array) -> bool:
         """Whether ``plan_states`` bring a pair without rows near: then they join the plans
@@ -448,7 +480,9 @@ def _solve_once(
         if covered is None or not _uncovered(ocp, covered, plan_states):
             return False
         screen.append(plan_states)
+        regularization = builder.regularization
         builder, covered = QpBuilder(ocp, screen), _covered(ocp, screen)
+        builder.regularization = regularization
         last, local_phase = None, False
         return True
 
@@ -515,9 +549,11 @@ def _solve_once(
             ) <= before + 1e-9 * (1.0 + abs(before)):
                 inputs, states = trial, trial_states
             break
-        if stagnated:
-            # The merit function stopped decreasing: a stopping test that cannot pass (a first
-            # point already inside a circle) must not run the solve to the iteration cap.
+        kkts.append(kkt)
+        if stagnated and not _kkt_falls(kkts):
+            # The merit function stopped decreasing, and the KKT residual with it (this QP's
+            # included): a stopping test that cannot pass (a first point already inside a
+            # circle) must not run the solve to the iteration cap.
             status = SqpStatus.STALLED
             break
         if res.z.size:
@@ -527,22 +563,19 @@ def _solve_once(
         slope = builder.model_decrease(res.x, inputs, states) - rho * ocp.scaled_violation_sum(
             states
         )
-        t = 1.0
-        accepted = False
-        while t >= MIN_STEP:
-            trial = ocp.clip(inputs + t * du)
-            trial_states = ocp.rollout(trial)
-            phi = merit(trial, trial_states)
-            if _armijo(phi, phi0, slope, t):
-                accepted = True
-                break
-            t *= 0.5
+        # Near a solution, a full step that the merit rejects is taken anyway under the
+        # watchdog (the Maratos effect: the rollout's second-order change of the positions
+        # raises the separation terms while the step is a good one); if it does not pay off,
+        # the line search it skipped is done from the saved plan.
+        relax = watchdog is None and kkt <= relaxed_kkt and ocp.violation(states) <= FEASIBLE_M
+        t, trial, trial_states, phi, accepted = search(du, phi0, slope, 1.0, stop_at_full=relax)
+        relaxed = relax and not accepted
         if not accepted and covered is not None and rescreened(ocp.rollout(ocp.clip(inputs + du))):
             # The step runs into pairs that the plans screened by kept apart: no row held it,
             # and no step along it lowers the merit. The same plan's QP again, with rows for
             # them.
             continue
-        if curved and not accepted:
+        if curved and not accepted and not relaxed:
             local_kkt = 0.5 * kkt
             local_phase = False
             continue
@@ -554,15 +587,25 @@ def _solve_once(
             and ocp.violation(trial_states) <= FEASIBLE_M
         )
         if watchdog is not None:
-            saved_inputs, saved_states, left = watchdog
+            saved_inputs, saved_states, left, skipped = watchdog
             if accepted and phi < merit(saved_inputs, saved_states):
                 watchdog = None  # the detour paid off
             elif left == 0 or not accepted:
                 inputs, states = saved_inputs, saved_states  # it did not: back to the best plan
-                status = SqpStatus.STALLED
-                break
+                watchdog = None
+                if skipped is None:
+                    status = SqpStatus.STALLED
+                    break
+                relaxed_kkt = 0.5 * kkt  # relax again only closer
+                back = search(*skipped, 0.5, stop_at_full=False)
+                if not back[4]:
+                    status = SqpStatus.STALLED
+                    break
+                inputs, states = back[1], back[2]
+                stagnated, last, local_phase = False, None, False
+                continue
             else:
-                watchdog = (saved_inputs, saved_states, left - 1)
+                watchdog = (saved_inputs, saved_states, left - 1, skipped)
         if not accepted:
             if watchdog is not None or opts.mode is SqpMode.RTI:
                 status = SqpStatus.STALLED
@@ -571,11 +614,17 @@ def _solve_once(
             # first goes deeper, so no step along the QP direction lowers the merit. Take the
             # full step anyway and allow WATCHDOG_STEPS more; without a net decrease by then,
             # return to this plan.
-            watchdog = (inputs, states, WATCHDOG_STEPS)
+            watchdog = (inputs, states, WATCHDOG_STEPS, (du, phi0, slope) if relaxed else None)
             trial = ocp.clip(inputs + du)
             trial_states = ocp.rollout(trial)
             phi = merit(trial, trial_states)
         decrease = phi0 - phi
+        if accepted and t == 1.0:
+            if previous_du is not None and _aligned(du, previous_du):
+                builder.regularization = max(MIN_REGULARIZATION, 0.1 * builder.regularization)
+            previous_du = du
+        else:
+            builder.regularization, previous_du = INPUT_REGULARIZATION, None
         last_step = t * float(np.abs(du).max()) if accepted else last_step
         inputs, states = trial, trial_states
         if opts.mode is SqpMode.RTI:
@@ -584,11 +633,10 @@ def _solve_once(
         rescreened(states)  # a pair the plan now brings near gets its rows in the next QPs
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
         # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step
-        # near the solution) or while the KKT residual still falls fast: the merit function is
-        # a sum over the aircraft, and with fifty its last decreases are below any threshold
-        # relative to it.
-        converging = (curved and t == 1.0) or kkt <= KKT_FALLING * previous_kkt
-        previous_kkt = kkt
+        # near the solution) or while the KKT residual still falls (_kkt_falls): the merit
+        # function is a sum over the aircraft, and with fifty its last decreases are below any
+        # threshold relative to it.
+        converging = curved and t == 1.0
         stagnated = (
             watchdog is None
             and not converging
@@ -685,6 +733,20 @@ def _uncovered(ocp: Ocp, covered: NDArray[np.bool_], states: Array) -> bool:
     assert ocp.separation_m is not None
     close = ocp.pair_distances(states) <= ocp.separation_m + 0.5 * SCREEN_MARGIN_M
     return bool(np.any(close & ~covered))
+
+
+def _kkt_falls(kkts: Sequence[float]) -> bool:
+    """Whether the KKT residuals of a solve's QPs still fall: the best of the last
+    STALL_WINDOW KKT_FALLING below the best before them."""
+    if len(kkts) <= STALL_WINDOW:
+        return True
+    return min(kkts[-STALL_WINDOW:]) <= KKT_FALLING * min(kkts[:-STALL_WINDOW])
+
+
+def _aligned(a: Array, b: Array) -> bool:
+    """Whether step ``a`` is within ALIGNED (cosine) of step ``b``'s direction."""
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    return na > 0 and nb > 0 and float(np.sum(a * b)) >= ALIGNED * na * nb
 
 
 def _armijo(phi: float, phi0: float, slope: float, t: float) -> bool:

@@ -121,7 +121,7 @@ SCHEMAS: dict[str, dict[str, Key]] = {
     "sqp": _keys(
         Key("mode", ValueKind.CHOICE, "mode full", choices=("full", "rti")),
         Key("tolerance", ValueKind.NUMBER, "tolerance 1e-6"),
-        Key("max_iterations", ValueKind.COUNT, "max_iterations 30"),
+        Key("max_iterations", ValueKind.COUNT, "max_iterations 50"),
         Key("qp", ValueKind.WORD, "qp clarabel"),
     ),
     # The generators (atcctl/lang/generators.py): blocks that compile to ordinary aircraft (and

@@ -123,7 +123,7 @@ class Discretization(StrEnum):
 class SqpSettings:
     mode: SqpMode = SqpMode.FULL
     tolerance: float = 1e-6
-    max_iterations: int = 30
+    max_iterations: int = 50
     qp: str | None = None  # a qpsolvers backend name; None: the project's default
 
 

@@ -471,8 +471,12 @@ def test_flown_paths_agree_with_brute_force(
     assert metrics.min_separation_m == pytest.approx(reference.smallest, abs=MM)
     assert [x.subject for x in metrics.los_events] == [x[0] for x in reference.losses]
     assert_intervals_agree(metrics.los_events, [x[1:] for x in reference.losses])
-    assert [x.subject for x in metrics.intrusions] == [x[0] for x in reference.intrusions]
-    assert_intervals_agree(metrics.intrusions, [x[1:] for x in reference.intrusions])
+    # four aircraft enter the centre within a nanosecond of one another: their order is
+    # the rounding's, so both lists are compared in the order of (start to a µs, subject)
+    got = sorted(metrics.intrusions, key=lambda x: (round(x.start_s, 6), x.subject))
+    want = sorted(reference.intrusions, key=lambda x: (round(x[1], 6), x[0]))
+    assert [x.subject for x in got] == [x[0] for x in want]
+    assert_intervals_agree(got, [x[1:] for x in want])
     step_s = result.scenario.settings.step_s
     for m, expected, sample_ms in zip(
         metrics.aircraft, reference.arrivals, result.arrival_ms, strict=True

@@ -59,6 +59,7 @@ class QpBuilder:
         self.rows = prune(ocp, near)
         self.cpa = closest_approach_rows(ocp, self.rows)
         self.obj = ocp.objective_scale
+        self.regularization = INPUT_REGULARIZATION  # the proximal weight (the SQP may lower it)
         self.patterns: dict[str, Pattern] = {}
         # the circles' and pairs' tangent rows of the last QP built: where each lies in G, the
         # columns of the positions it constrains, and its curvature per unit multiplier
@@ -295,7 +296,7 @@ class QpBuilder:
             q[lay.slack[t]] = obj * term.weight
         self._dynamics_curvature(inputs, states, costates, p_mat)
         if self.free_idx.size:
-            p_mat.add(lay.du.ravel(), lay.du.ravel(), INPUT_REGULARIZATION)
+            p_mat.add(lay.du.ravel(), lay.du.ravel(), self.regularization)
         return q, p_mat
 
     def _dynamics_curvature(
