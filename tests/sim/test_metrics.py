@@ -473,10 +473,10 @@ def test_flown_paths_agree_with_brute_force(
     assert_intervals_agree(metrics.los_events, [x[1:] for x in reference.losses])
     # four aircraft enter the centre within a nanosecond of one another: their order is
     # the rounding's, so both lists are compared in the order of (start to a µs, subject)
-    got = sorted(metrics.intrusions, key=lambda x: (round(x.start_s, 6), x.subject))
+    entered = sorted(metrics.intrusions, key=lambda x: (round(x.start_s, 6), x.subject))
     want = sorted(reference.intrusions, key=lambda x: (round(x[1], 6), x[0]))
-    assert [x.subject for x in got] == [x[0] for x in want]
-    assert_intervals_agree(got, [x[1:] for x in want])
+    assert [x.subject for x in entered] == [x[0] for x in want]
+    assert_intervals_agree(entered, [x[1:] for x in want])
     step_s = result.scenario.settings.step_s
     for m, expected, sample_ms in zip(
         metrics.aircraft, reference.arrivals, result.arrival_ms, strict=True
