@@ -3,8 +3,8 @@ entry points, one function per kind, and :data:`KINDS` and :func:`plot` to pick 
 
 Each kind is a function of one or more :class:`~atcctl.io.mcap_log.LoggedRun` and an output file
 (``.png`` or ``.svg``, by suffix). It writes the figure and returns it, so that a caller can look
-at what was drawn. Several logs are overlaid: one colour per log, and a legend naming each log's
-controller.
+at what was drawn; with no file (``out=None``: the Python API's ``Result.plot``) it only returns
+it. Several logs are overlaid: one colour per log, and a legend naming each log's controller.
 
     trajectory   plant paths (km, equal scale), forbidden areas, starts and destinations, setpoint
                  circles and the global plan where the log has them (figs. 7, 10, 12, 31, 34)
@@ -95,17 +95,20 @@ def _labels(runs: Sequence[LoggedRun], labels: Sequence[str] | None) -> list[str
 FigureOf = Callable[[Sequence[LoggedRun], Sequence[str]], "Figure"]
 
 
-def _draw(figure_of: FigureOf, runs: Runs, out: Path, labels: Sequence[str] | None) -> Figure:
-    """The figure of ``runs`` (after checking the file name and the labels), written to
-    ``out``."""
+def _draw(
+    figure_of: FigureOf, runs: Runs, out: Path | None, labels: Sequence[str] | None
+) -> Figure:
+    """The figure of ``runs`` (after checking the file name and the labels), written to ``out``
+    unless it is None."""
     from atcctl.report.plot.figure import save
 
-    fmt = check_output(out)
+    fmt = None if out is None else check_output(out)
     run_list = _as_list(runs)
-    return save(figure_of(run_list, _labels(run_list, labels)), out, fmt)
+    fig = figure_of(run_list, _labels(run_list, labels))
+    return fig if out is None or fmt is None else save(fig, out, fmt)
 
 
-def trajectory(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
+def trajectory(runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None) -> Figure:
     """The plant paths of every aircraft, forbidden areas to scale, starts (●) and destinations
     (★), and where a log has them its setpoint circles and a few of its global plans."""
     from atcctl.report.plot.trajectories import trajectory_figure
@@ -113,7 +116,7 @@ def trajectory(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Fi
     return _draw(trajectory_figure, runs, out, labels)
 
 
-def clearance(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
+def clearance(runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None) -> Figure:
     """Each aircraft's distance to the nearest forbidden-area boundary over time, negative
     inside; with no areas, a figure whose title says so."""
     from atcctl.report.plot.distances import clearance_figure
@@ -121,7 +124,7 @@ def clearance(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Fig
     return _draw(clearance_figure, runs, out, labels)
 
 
-def separation(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
+def separation(runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None) -> Figure:
     """The distance of every pair of aircraft over time, with the separation minimum and each
     log's closest approach; ValueError when no log has two aircraft."""
     from atcctl.report.plot.distances import separation_figure
@@ -129,14 +132,14 @@ def separation(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Fi
     return _draw(separation_figure, runs, out, labels)
 
 
-def controls(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
+def controls(runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None) -> Figure:
     """Speed, heading (deg) and the applied inputs α (m/s²) and β (deg/s) over time."""
     from atcctl.report.plot.states_inputs import controls_figure
 
     return _draw(controls_figure, runs, out, labels)
 
 
-def compute(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
+def compute(runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None) -> Figure:
     """The wall time of every solve per layer over simulated time (log scale), with each
     layer's period as a reference: a solve above its line did not finish in real time."""
     from atcctl.report.plot.solve_times import compute_figure
@@ -144,7 +147,7 @@ def compute(runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figur
     return _draw(compute_figure, runs, out, labels)
 
 
-KINDS: Final[Mapping[str, Callable[[Runs, Path, Sequence[str] | None], Figure]]] = {
+KINDS: Final[Mapping[str, Callable[[Runs, Path | None, Sequence[str] | None], Figure]]] = {
     "trajectory": trajectory,
     "clearance": clearance,
     "separation": separation,
@@ -153,8 +156,11 @@ KINDS: Final[Mapping[str, Callable[[Runs, Path, Sequence[str] | None], Figure]]]
 }
 
 
-def plot(kind: str, runs: Runs, out: Path, labels: Sequence[str] | None = None) -> Figure:
-    """The plot ``kind`` (one of :data:`KINDS`) of ``runs``, written to ``out``."""
+def plot(
+    kind: str, runs: Runs, out: Path | None = None, labels: Sequence[str] | None = None
+) -> Figure:
+    """The plot ``kind`` (one of :data:`KINDS`) of ``runs``, written to ``out`` unless it is
+    None."""
     draw = KINDS.get(kind)
     if draw is None:
         raise ValueError(f"unknown plot kind '{kind}': expected one of {', '.join(KINDS)}")
