@@ -41,19 +41,7 @@ if TYPE_CHECKING:
     FloatArray = NDArray[np.float64]
     IntArray = NDArray[np.int64]
 
-__all__ = [
-    "AtcctlError",
-    "LogReadError",
-    "OptionError",
-    "Result",
-    "RunError",
-    "Scenario",
-    "ScenarioError",
-    "Trajectory",
-    "load",
-    "plot",
-    "read_log",
-]
+# the public names are re-exported by atcctl/__init__.py, whose __all__ lists them
 
 PathLike = str | os.PathLike[str]
 TEXT_NAME = "<text>"  # the path of a scenario given as text, in its diagnostics
