@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from atcctl.diagnostics import CodeInfo, Diagnostic, capped, sort_key
+from atcctl.io.scn_codes import SCN_CODES
 from atcctl.lang.codes import LANG_CODES
 from atcctl.lang.compile import Override, compile_source
 from atcctl.lang.source import read_source
@@ -53,4 +54,5 @@ def check_file(path: Path | str) -> FileReport:
 
 
 def all_codes() -> dict[str, CodeInfo]:
-    return {info.code: info for info in (*LANG_CODES, *RULE_INFOS)}
+    """Every code atcctl reports: the language's, the design rules' and import-scn's."""
+    return {info.code: info for info in (*LANG_CODES, *RULE_INFOS, *SCN_CODES)}

@@ -1,5 +1,6 @@
 """The corpus of broken files: at least one per diagnostic code, each checked against its
-rendered output (golden files). Regenerate with ``ATCCTL_UPDATE_GOLDEN=1 python -m pytest``."""
+rendered output (golden files). Regenerate with ``ATCCTL_UPDATE_GOLDEN=1 python -m pytest``.
+The ``.scn`` files are BlueSky scenarios, rendered as ``atcctl import-scn`` reports them."""
 
 from __future__ import annotations
 
@@ -9,22 +10,27 @@ from pathlib import Path
 import pytest
 
 from atcctl.check import all_codes, check_file, check_source
+from atcctl.io.bluesky import Origin
+from atcctl.io.scn_import import import_scn
 from atcctl.lang.source import MAX_SOURCE_BYTES
 from atcctl.report.render import render_all
 
 CORPUS = Path(__file__).parent / "corpus"
-CASES = sorted(CORPUS.glob("*.atc"))
+CASES = sorted([*CORPUS.glob("*.atc"), *CORPUS.glob("*.scn")])
 # Codes whose fixture is made by a test rather than stored (a 1 MiB file does not belong in git).
 GENERATED = {"E011"}
 
 
 def rendered(path: Path) -> tuple[str, set[str]]:
-    report = check_file(path)
+    if path.suffix == ".scn":
+        source = path.read_text(encoding="utf-8")
+        diagnostics = import_scn(source, str(path), Origin()).diagnostics
+    else:
+        report = check_file(path)
+        source, diagnostics = report.source, report.diagnostics
     name = f"corpus/{path.name}"
-    text = render_all([d for d in report.diagnostics], {str(path): report.source}).plain.replace(
-        str(path), name
-    )
-    return text, {d.code for d in report.diagnostics}
+    text = render_all(list(diagnostics), {str(path): source}).plain.replace(str(path), name)
+    return text, {d.code for d in diagnostics}
 
 
 @pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
