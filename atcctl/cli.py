@@ -1,8 +1,8 @@
 """The ``atcctl`` command line: the commands, their options and their help, and nothing else.
 
 Each command hands its work to the module that does it (cli_lint, cli_run, cli_sweep,
-cli_expand), imported only when the command runs: ``atcctl --help`` and ``atcctl lint`` never
-load numpy, scipy, the QP stack or matplotlib (docs/architecture.md, "Start-up"). Only the cli
+cli_expand, cli_scn), imported only when the command runs: ``atcctl --help`` and ``atcctl lint``
+never load numpy, scipy, the QP stack or matplotlib (docs/architecture.md, "Start-up"). Only the cli
 modules print or choose exit codes.
 """
 
@@ -239,6 +239,62 @@ def expand_command(
     from atcctl.cli_expand import expand_file
 
     expand_file(file, out, settings or [])
+
+
+ORIGIN_HELP = (
+    "LAT,LON in degrees: where atcctl's (0, 0) lies. Positions are projected about it "
+    "(equirectangular: true to scale along its latitude; the default, the equator, keeps the "
+    "east-west scale within 1 % up to 900 km north or south)."
+)
+
+
+@app.command("export-scn")
+def export_scn_command(
+    file: Annotated[Path, typer.Argument(help="The scenario (.atc) to export.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write it here (default: print it).")
+    ] = None,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            "--log",
+            metavar="RUN.mcap",
+            help="A run of FILE: add the commands that replay it (HDG, SPD, BANK where its "
+            "inputs change, DEL at arrival).",
+        ),
+    ] = None,
+    origin: Annotated[str, typer.Option("--origin", metavar="LAT,LON", help=ORIGIN_HELP)] = "0,0",
+) -> None:
+    """Write the scenario as a BlueSky scenario (.scn): each aircraft created at its start
+    (CRE, a B744 at FL300, the CAS whose TAS is its speed) with its destination as a waypoint
+    (ADDWPT), each forbidden area as a CIRCLE.
+
+    Exit status: 0 when it is written, 1 when the file has errors or cannot be written for
+    BlueSky (the message says why), 2 for usage errors.
+    """
+    from atcctl.cli_scn import export_file
+
+    export_file(file, out, log, origin)
+
+
+@app.command("import-scn")
+def import_scn_command(
+    file: Annotated[Path, typer.Argument(help="The BlueSky scenario (.scn) to import.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write it here (default: print it).")
+    ] = None,
+    origin: Annotated[str, typer.Option("--origin", metavar="LAT,LON", help=ORIGIN_HELP)] = "0,0",
+) -> None:
+    """Read a BlueSky scenario's aircraft (CRE at 00:00:00, with their DEST or last ADDWPT) and
+    areas (CIRCLE) into an .atc file, with BlueSky's MVP as its controller. Every other line
+    and command is skipped, each with a warning that says why.
+
+    Exit status: 0 when it is written, 1 when a command it reads has errors (nothing is
+    written) or there is no aircraft, 2 for usage errors.
+    """
+    from atcctl.cli_scn import import_file
+
+    import_file(file, out, origin)
 
 
 @app.command("plot")
