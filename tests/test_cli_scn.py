@@ -56,7 +56,7 @@ def test_export_with_a_log_adds_the_flown_commands(tmp_path: Path) -> None:
     text = out.read_text(encoding="utf-8")
     assert "00:00:00.00>HDG AC1,90" in text
     assert "00:11:15.00>DEL AC1" in text  # 'none' flies straight through: both arrive
-    assert "import-scn --origin 1,2 reads it back" in text
+    assert "(atcctl import-scn --origin 1,2 reads it back)" in text
 
 
 def test_export_refuses_the_log_of_another_scenario(tmp_path: Path) -> None:

@@ -186,24 +186,22 @@ def export_scn(
     the run logged in ``log``. Raises :class:`ExportError`."""
     title = f' ("{scenario.settings.title}")' if scenario.settings.title else ""
     lat0, lon0 = origin.lat_deg, origin.lon_deg
-    header = [
-        f"# BlueSky scenario of {source}{title}, written by atcctl export-scn",
-        *(
-            [
-                f"# with the commands flown in {log}: HDG, SPD and BANK where its inputs change, "
-                "DEL at arrival"
-            ]
-            if log
-            else []
-        ),
-        f"# Positions: atcctl's plane (x east, y north, m) about the origin {origin}, by an "
-        "equirectangular projection:",
+    header = [f"# BlueSky scenario of {source}{title}, written by atcctl export-scn"]
+    if log:
+        header.append(
+            f"# with the commands flown in {log}: HDG, SPD and BANK where its inputs change, "
+            "DEL at arrival"
+        )
+    header += [
+        f"# Positions: atcctl's (x east, y north) in m about the origin {origin}, equirectangular:",
         f"#   lat = {lat0:g} + y/R, lon = {lon0:g} + x/(R cos {lat0:g}°) in degrees, "
-        f"R = {EARTH_RADIUS_M:.0f} m; atcctl import-scn --origin {origin} reads it back.",
-        f"# Each aircraft is a {AIRCRAFT_TYPE} at FL{FLIGHT_LEVEL} (atcctl's model is flat); "
-        f"speeds are the CAS in kt (ISA) whose TAS at FL{FLIGHT_LEVEL} is atcctl's speed;",
-        "#   headings are true, clockwise from north. Forbidden areas are CIRCLE areas (radius "
-        "in nm): BlueSky draws them, its aircraft do not avoid them.",
+        f"R = {EARTH_RADIUS_M:.0f} m",
+        f"#   (atcctl import-scn --origin {origin} reads it back).",
+        f"# Aircraft: {AIRCRAFT_TYPE}s at FL{FLIGHT_LEVEL} (atcctl's model is flat), at the CAS in "
+        "kt (ISA) whose TAS is",
+        "#   atcctl's speed; headings true, clockwise from north.",
+        "# Forbidden areas: CIRCLEs (radius in nm); BlueSky draws them, its aircraft do not avoid "
+        "them.",
     ]
     setup = [f"{time_prefix(0)}{line}" for line in scenario_commands(scenario, origin)]
     timed = [f"{time_prefix(c.t_ms)}{c.text}" for c in replay]
