@@ -79,7 +79,10 @@ def _main(
 def lint(
     files: Annotated[
         list[Path] | None,
-        typer.Argument(help="Scenario files (.atc) to check.", show_default=False),
+        typer.Argument(
+            help="Scenario files (.atc) to check; - reads one from standard input.",
+            show_default=False,
+        ),
     ] = None,
     output_format: Annotated[
         OutputFormat, typer.Option("--format", help="text (rendered) or json.")

@@ -4,13 +4,14 @@ the language, the design rules and rich: no numpy, no solver (docs/architecture.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from atcctl.check import FileReport, all_codes, check_file
+from atcctl.check import FileReport, all_codes, check_file, check_stream
 from atcctl.cli_common import (
     EXIT_ERRORS,
     EXIT_INTERNAL,
@@ -20,6 +21,7 @@ from atcctl.cli_common import (
     internal_error,
 )
 from atcctl.diagnostics import did_you_mean, summary_line
+from atcctl.lang.source import MAX_SOURCE_BYTES
 from atcctl.report.render import render
 
 MAX_RENDERED = 100  # diagnostics drawn per file; a garbage file must not print megabytes
@@ -57,6 +59,9 @@ def lint_files(files: list[Path], as_json: bool, explain: str | None) -> None:
     crashed: list[tuple[str, str]] = []  # (file, the internal error's line)
     for path in files:
         try:
+            if str(path) == "-":
+                reports.append(check_stream(sys.stdin.buffer.read(MAX_SOURCE_BYTES + 1)))
+                continue
             reports.append(check_file(path))
         except OSError as e:
             unreadable.append((str(path), e.strerror or str(e)))

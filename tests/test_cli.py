@@ -49,6 +49,18 @@ def test_no_files_is_a_usage_error() -> None:
     assert runner.invoke(app, ["lint"]).exit_code == 2
 
 
+def test_lint_reads_standard_input_for_a_dash() -> None:
+    bad = (CORPUS / "E102_unknown_setting.atc").read_bytes()
+    result = runner.invoke(app, ["lint", "--format", "json", "-"], input=bad)
+    assert result.exit_code == 1
+    (report,) = json.loads(result.output)["files"]
+    assert report["path"] == "<stdin>"
+    assert [d["code"] for d in report["diagnostics"]] == ["E102"]
+    assert report["diagnostics"][0]["span"]["path"] == "<stdin>"
+    good = runner.invoke(app, ["lint", "-"], input=(EXAMPLES / "head_on.atc").read_bytes())
+    assert good.exit_code == 0 and "0 errors" in good.output
+
+
 def test_json_format() -> None:
     files = [str(CORPUS / "E104_missing_unit.atc"), str(EXAMPLES / "head_on.atc")]
     result = runner.invoke(app, ["lint", "--format", "json", *files])

@@ -32,6 +32,12 @@ def read_source(path: Path | str) -> tuple[str | None, list[Diagnostic]]:
         )
     with p.open("rb") as f:
         data = f.read(MAX_SOURCE_BYTES + 1)
+    return decode_source(data, name)
+
+
+def decode_source(data: bytes, name: str) -> tuple[str | None, list[Diagnostic]]:
+    """``data`` (at most MAX_SOURCE_BYTES + 1 of a file's or a stream's bytes, named ``name``)
+    as a scenario's text, or None and the diagnostic that says why it is not one."""
     if len(data) > MAX_SOURCE_BYTES:
         return None, [
             Diagnostic(
