@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
-from rich.console import Group, RenderableType
+from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
+from rich.measure import Measurement
 from rich.table import Table
 from rich.text import Text
 
@@ -103,6 +104,46 @@ def _built_in(doc: ResultDocument) -> bool:
     return doc.derived and doc.controller in BUILT_IN
 
 
+class Fitted:
+    """A table drawn whole where it fits the width, else as tables of its columns in
+    ``groups`` (each with the first column again): a table squeezed below its width cuts its
+    numbers ("29…"), as an 80-column terminal did to the compute table's 13 columns."""
+
+    def __init__(
+        self,
+        title: str,
+        columns: Sequence[str],
+        rows: Sequence[Sequence[str]],
+        groups: Sequence[Sequence[int]],
+        left: int = 1,
+    ) -> None:
+        self.title, self.columns, self.rows, self.groups, self.left = (
+            title,
+            columns,
+            rows,
+            groups,
+            left,
+        )
+
+    def table(self, picked: Sequence[int], title: str | None) -> Table:
+        table = Table(title=title, title_justify="left")
+        for k in picked:
+            table.add_column(self.columns[k], justify="left" if k < self.left else "right")
+        for row in self.rows:
+            table.add_row(*(row[k] for k in picked))
+        return table
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        whole = self.table(range(len(self.columns)), self.title)
+        unbounded = options.update(max_width=10_000)  # Measurement.get clamps to the width
+        if Measurement.get(console, unbounded, whole).maximum <= options.max_width:
+            yield whole
+            return
+        for n, group in enumerate(self.groups):
+            keys = [*range(self.left), *(k for k in group if k >= self.left)]
+            yield self.table(keys, self.title if n == 0 else None)
+
+
 def run_summary(doc: ResultDocument, title: str) -> RenderableType:
     m = doc.metrics
     derived = f" (derived from {doc.derived_from})" if doc.derived else ""
@@ -111,27 +152,31 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
     head = Text(f"{title}: controller {doc.controller}{derived}", style="bold")
     if doc.interrupted:
         head.append(f"  — interrupted at {m.simulated_s:.0f} s", style="bold yellow")
-    aircraft = Table(title="aircraft", title_justify="left")
-    for col in (
+    aircraft = Fitted(
         "aircraft",
-        "path length",
-        "extra path",
-        "final distance",
-        "arrival",
-        "delay",
-        "fuel",
-    ):
-        aircraft.add_column(col, justify="left" if col == "aircraft" else "right")
-    for a in m.aircraft:
-        aircraft.add_row(
-            a.name,
-            _km(a.path_length_m),
-            _extra(a.extra_path_m, a.direct_m),
-            _km(a.final_distance_m),
-            _time(a.arrival_time_s),
-            _delay(a.delay_s),
-            f"{a.fuel_kg:,.0f} kg",
-        )
+        (
+            "aircraft",
+            "path length",
+            "extra path",
+            "final distance",
+            "arrival",
+            "delay",
+            "fuel",
+        ),
+        [
+            (
+                a.name,
+                _km(a.path_length_m),
+                _extra(a.extra_path_m, a.direct_m),
+                _km(a.final_distance_m),
+                _time(a.arrival_time_s),
+                _delay(a.delay_s),
+                f"{a.fuel_kg:,.0f} kg",
+            )
+            for a in m.aircraft
+        ],
+        ((1, 2, 3), (4, 5, 6)),
+    )
     safety = Table(title="safety", title_justify="left", show_header=False)
     safety.add_column("what")
     safety.add_column("value", justify="right")
@@ -147,39 +192,44 @@ def run_summary(doc: ResultDocument, title: str) -> RenderableType:
     if len(m.los_events) > 10:
         safety.add_row(f"  … {len(m.los_events) - 10} more (--json lists them all)", "")
     # total / mean / max: wall time; CPU: the total as CPU time of the solving thread
-    compute = Table(title="compute per layer", title_justify="left")
-    for col in (
-        "layer",
-        "role",
-        "period",
-        "N",
-        "solves",
-        "SQP it.",
-        "total",
-        "mean",
-        "max",
-        "CPU",
-        "max/period",
-        "elastic",
-        "failed",
-    ):
-        compute.add_column(col, justify="left" if col in ("layer", "role") else "right")
-    for layer in m.compute.layers:
-        compute.add_row(
-            layer.layer,
-            layer.role,
-            f"{layer.period_s:g} s",
-            str(layer.horizon),
-            str(layer.solves),
-            str(layer.sqp_iterations),
-            _s(layer.total_s),
-            _s(layer.mean_s),
-            _s(layer.max_s),
-            _s(layer.cpu_total_s),
-            f"{layer.realtime_margin:.2%}",
-            str(layer.elastic),
-            str(layer.failures),
-        )
+    compute = Fitted(
+        "compute per layer",
+        (
+            "layer",
+            "role",
+            "period",
+            "N",
+            "solves",
+            "SQP it.",
+            "total",
+            "mean",
+            "max",
+            "CPU",
+            "max/period",
+            "elastic",
+            "failed",
+        ),
+        [
+            (
+                layer.layer,
+                layer.role,
+                f"{layer.period_s:g} s",
+                str(layer.horizon),
+                str(layer.solves),
+                str(layer.sqp_iterations),
+                _s(layer.total_s),
+                _s(layer.mean_s),
+                _s(layer.max_s),
+                _s(layer.cpu_total_s),
+                f"{layer.realtime_margin:.2%}",
+                str(layer.elastic),
+                str(layer.failures),
+            )
+            for layer in m.compute.layers
+        ],
+        ((1, 2, 3, 4, 5, 11, 12), (6, 7, 8, 9, 10)),
+        left=2,
+    )
     parts: list[RenderableType] = [
         head,
         aircraft,

@@ -13,8 +13,8 @@ from atcctl.report.summary import compare_table, run_summary
 from tests.model.test_results import LAYERS, metrics, solve
 
 
-def text(renderable: RenderableType) -> str:
-    console = Console(file=io.StringIO(), width=250, record=True, color_system=None)
+def text(renderable: RenderableType, width: int = 250) -> str:
+    console = Console(file=io.StringIO(), width=width, record=True, color_system=None)
     console.print(renderable)
     return console.export_text()
 
@@ -46,3 +46,14 @@ def test_the_run_summary_gives_each_layer_s_real_time_ratio() -> None:
     ) in text(run_summary(result("blc", 45.0), "t"))
     assert "rough 101.67%, fine 20.00%; does not keep up" in text(run_summary(result("x", 61), "t"))
     assert "rough —, fine 20.00%; not measured" in text(run_summary(result("x", math.nan), "t"))
+
+
+def test_a_narrow_terminal_gets_the_tables_split_not_their_numbers_cut() -> None:
+    doc = result("blc", 45.0)
+    wide = text(run_summary(doc, "t"))
+    narrow = text(run_summary(doc, "t"), width=80)
+    assert "…" not in narrow and max(len(line) for line in narrow.splitlines()) <= 80
+    # the same cells, the compute table in two parts, each with the layer's name and role
+    assert wide.count("│ rough") == 1 and narrow.count("│ rough") == 2
+    for cell in ("SQP it.", "max/period", "elastic", "CPU", "path length", "fuel"):
+        assert cell in wide and cell in narrow
