@@ -5,6 +5,8 @@ atcctl.cli, which imports this only when one of these commands runs)."""
 from __future__ import annotations
 
 import json
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import typer
@@ -120,9 +122,13 @@ def _run_one(
         task = bar.add_task(label, total=end_s, info="")
         last = [0.0]
 
+        plain = _plain_progress(err, label, end_s) if not err.is_terminal else None
+
         def progress(p: RunProgress) -> None:
             t = p.t_ms / 1000.0
-            if t - last[0] >= end_s / 500 or p.active == 0:
+            if plain is not None:
+                plain(p)
+            elif t - last[0] >= end_s / 500 or p.active == 0:
                 last[0] = t
                 bar.update(
                     task,
@@ -141,6 +147,30 @@ def _run_one(
             raise fail(err, f"{e}; nothing ran", EXIT_ERRORS) from None
         except (SolveOutOfMemory, SolverProcessLost) as e:  # the log is closed with what ran
             raise fail(err, str(e), EXIT_ERRORS) from None
+
+
+PLAIN_EVERY_S = 10.0  # wall seconds between the progress lines of a run whose stderr is no terminal
+
+
+def _plain_progress(err: Console, label: str, end_s: float) -> Callable[[RunProgress], None]:
+    """Progress as plain lines on a stderr that is no terminal (a pipe, a CI log): one when
+    the run starts, then one every PLAIN_EVERY_S of wall time; the bar would be hidden there,
+    and a piped compare printed nothing for 30-45 s."""
+    err.print(f"{label}: running (up to {end_s:,.0f} s simulated)", highlight=False)
+    started = time.perf_counter()
+    last = [started]
+
+    def line(p: RunProgress) -> None:
+        now = time.perf_counter()
+        if now - last[0] >= PLAIN_EVERY_S:
+            last[0] = now
+            err.print(
+                f"{label}: t {p.t_ms / 1000.0:,.0f}/{end_s:,.0f} s, {p.solves} solves, "
+                f"{p.active} flying, {now - started:,.0f} s elapsed",
+                highlight=False,
+            )
+
+    return line
 
 
 def _log_failed(err: Console, result: RunResult) -> typer.Exit:

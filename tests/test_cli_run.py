@@ -174,6 +174,13 @@ def test_compare_derives_sl_ac_and_gives_the_reduction(short_file: Path, tmp_pat
     assert blc["log"] == str(out / "short.blc.mcap")
     assert sl_ac["log"] == str(out / "short.sl-ac.mcap")
     assert read_log(Path(sl_ac["log"])).derived_from == "blc"
+    # stderr is no terminal here: each run says when it starts, in plain lines (issue 14's
+    # friction: a piped compare printed nothing for 30-45 s)
+    started = [x for x in result.stderr.splitlines() if ": running (up to" in x]
+    assert started == [
+        "short.atc · blc: running (up to 180 s simulated)",
+        "short.atc · sl-ac: running (up to 180 s simulated)",
+    ]
 
 
 def test_compare_table_marks_derived_controllers(short_file: Path, tmp_path: Path) -> None:
