@@ -138,8 +138,8 @@ def compare(
         typer.Option(
             "--plots",
             metavar="DIR",
-            help="Also write the trajectory, clearance, separation (with more than one "
-            "aircraft) and compute plots of all the runs, as DIR/FILE.KIND.png.",
+            help="Also write the trajectory, clearance (with forbidden areas), separation (with "
+            "more than one aircraft) and compute plots of all the runs, as DIR/FILE.KIND.png.",
         ),
     ] = None,
     repeat: Annotated[

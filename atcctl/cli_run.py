@@ -238,7 +238,7 @@ def compare_runs(
     ensure_directory(out, "--out", err)
     if plots is not None:
         ensure_directory(plots, "--plots", err)
-        for kind in _compare_kinds(len(scenario.aircraft)):
+        for kind in _compare_kinds(scenario):
             check_picture(plots / f"{file.stem}.{kind}.png", err)
     runs: dict[str, list[ResultDocument]] = {spec.name: [] for spec in specs}
     logs: list[Path] = []  # the first repeat's, which the plots draw
@@ -283,7 +283,7 @@ def compare_runs(
     plot_error = None
     if plots is not None:
         try:
-            written = _compare_plots(logs, file, len(scenario.aircraft), plots)
+            written = _compare_plots(logs, file, scenario, plots)
         except OSError as e:  # the results and logs are kept; only the pictures are lost
             plot_error = f"cannot write the plots in '{plots}': {e.strerror or e}"
     if as_json:
@@ -304,21 +304,25 @@ def compare_runs(
     raise typer.Exit(EXIT_INTERRUPTED if interrupted else EXIT_OK)
 
 
-def _compare_kinds(n_aircraft: int) -> list[str]:
-    kinds = ["trajectory", "clearance"]
-    if n_aircraft > 1:
+def _compare_kinds(scenario: Scenario) -> list[str]:
+    """The plots of a comparison: clearance only with forbidden areas (without, its plot was
+    empty) and separation only with more than one aircraft."""
+    kinds = ["trajectory"]
+    if scenario.forbidden:
+        kinds.append("clearance")
+    if len(scenario.aircraft) > 1:
         kinds.append("separation")
     return [*kinds, "compute"]
 
 
-def _compare_plots(logs: list[Path], file: Path, n_aircraft: int, directory: Path) -> list[Path]:
+def _compare_plots(logs: list[Path], file: Path, scenario: Scenario, directory: Path) -> list[Path]:
     """The comparison's plots, all its logs overlaid, as DIR/STEM.KIND.png."""
     from atcctl.report.plot import plot
 
     directory.mkdir(parents=True, exist_ok=True)
     runs = [read_log(log) for log in logs]
     written = []
-    for kind in _compare_kinds(n_aircraft):
+    for kind in _compare_kinds(scenario):
         target = directory / f"{file.stem}.{kind}.png"
         plot(kind, runs, target)
         written.append(target)

@@ -183,6 +183,26 @@ def test_compare_derives_sl_ac_and_gives_the_reduction(short_file: Path, tmp_pat
     ]
 
 
+def test_compare_plots_have_no_clearance_without_areas(short_file: Path, tmp_path: Path) -> None:
+    plots = tmp_path / "plots"
+    result = invoke(
+        "compare", str(short_file), "--controllers", "blc", "--out", str(tmp_path / "logs"),
+        "--plots", str(plots), "--json",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    kinds = ["trajectory", "separation", "compute"]  # no forbidden area: no clearance plot
+    assert json.loads(result.stdout)["plots"] == [str(plots / f"short.{k}.png") for k in kinds]
+    assert sorted(p.name for p in plots.iterdir()) == sorted(f"short.{k}.png" for k in kinds)
+    with_area = tmp_path / "area.atc"
+    with_area.write_text(SHORT_BLC_ONLY + "forbidden F { center (70, 40) km  radius 10 km }\n")
+    result = invoke(
+        "compare", str(with_area), "--controllers", "blc", "--out", str(tmp_path / "logs"),
+        "--plots", str(plots), "--json",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert (plots / "area.clearance.png").is_file()
+
+
 def test_compare_table_marks_derived_controllers(short_file: Path, tmp_path: Path) -> None:
     result = invoke(
         "compare", str(short_file), "--controllers", "blc,sl-ac", "--out", str(tmp_path)
