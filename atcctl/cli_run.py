@@ -362,10 +362,17 @@ def report_log(log: Path, as_json: bool) -> None:
     scenario = compiled.scenario
     metrics = metrics_from_log(logged, scenario)
     doc = ResultDocument(logged.controller, logged.derived_from, str(log), metrics)
+    # a sweep point's log holds the --set it ran with (issue 14's friction: report did not say)
+    settings = [o.label for o in logged.overrides]
     if as_json:
-        stdout.print_json(json.dumps(_documents(logged.path, scenario.title, [doc])))
+        document = _documents(logged.path, scenario.title, [doc])
+        if settings:
+            document["set"] = settings
+        stdout.print_json(json.dumps(document))
     else:
         stdout.print(run_summary(doc, scenario.title or logged.path))
+        if settings:
+            stdout.print(f"sweep point: {' '.join(settings)}", highlight=False)
 
 
 def draw(logs: list[Path], out: Path, kind: str) -> None:

@@ -194,6 +194,10 @@ def test_report_of_a_sweep_log_rebuilds_the_point_with_its_overrides(tmp_path: P
     result = json.loads(reported.stdout)["results"][0]
     assert result["aircraft"] == point["aircraft"]
     assert result["max_intrusion_m"] == point["max_intrusion_m"]
+    # and says which --set made the point
+    assert json.loads(reported.stdout)["set"] == ["--set AC1.destination=(150,0)km"]
+    text = runner.invoke(app, ["report", str(log)])
+    assert "sweep point: --set AC1.destination=(150,0)km" in text.stdout
 
 
 def test_sweep_usage_errors(tmp_path: Path) -> None:
