@@ -6,6 +6,9 @@ Like ``atcctl.check``, this sits above the layers it joins: each point is compil
 
 The points are independent runs of the same file with some settings replaced (``Override``), so
 the grid can run in parallel; results come back in grid order whatever order they finish in.
+Who runs them is an :data:`Executor`: here, a fresh process forked for each point (the default);
+``atcctl.sweep_dask``, tasks on a Dask cluster (``--executor dask``). Both run the same
+:func:`run_point` on the same arguments, so they give the same results, compute aside.
 """
 
 from __future__ import annotations
@@ -57,10 +60,40 @@ def _reference_key(source: str, path: str, point: Point) -> str | None:
 
 
 @dataclass(frozen=True)
-class _Task:
+class Task:
+    """One run of the sweep: a point's, or an SL-AC reference's, in one round of ``--repeat``."""
+
     kind: str  # "point" or "reference"
     key: Any  # the point's index, or the reference's SL-AC configuration
     args: tuple[str, str, str, Point, Path | None]  # run_point's
+
+
+Progress = Callable[[int, int], None]  # (runs finished, runs in all)
+# Runs the tasks, each with ``workers`` solver processes, reporting progress as each finishes:
+# (the tasks that ran with their results, in any order; whether Ctrl-C stopped the sweep)
+Executor = Callable[
+    [Sequence[Task], Progress | None, int], tuple[list[tuple[Task, PointResult]], bool]
+]
+
+EXECUTORS = ("local", "dask", "dask://HOST:PORT")
+
+
+class ExecutorError(Exception):
+    """The executor cannot run the sweep (not installed, not reachable): the message says why
+    and what to do; nothing has run."""
+
+
+def parse_executor(text: str) -> str | None:
+    """``--executor``'s value: None for the local processes, else the Dask scheduler's address
+    (``""``: a LocalCluster of this machine's; ``dask://HOST:PORT``: ``tcp://HOST:PORT``)."""
+    if text == "local":
+        return None
+    if text == "dask":
+        return ""
+    host, colon, port = text.removeprefix("dask://").rpartition(":")
+    if text.startswith("dask://") and colon and host and port.isdigit():
+        return f"tcp://{host}:{port}"
+    raise ExecutorError(f"--executor must be one of {', '.join(EXECUTORS)}; found '{text}'")
 
 
 def _merged(repeats: Sequence[PointResult]) -> PointResult:
@@ -98,7 +131,7 @@ def _ended(process: BaseProcess) -> str:
 
 
 @contextmanager
-def _ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool]]:
+def ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool]]:
     """While the sweep runs, Ctrl-C is counted, not raised: the first starts nothing more (the
     running points get it too and stop at their next instant); the second calls
     ``on_second``. Yields whether Ctrl-C was pressed."""
@@ -113,12 +146,23 @@ def _ctrl_c_counted(on_second: Callable[[], None]) -> Iterator[Callable[[], bool
         yield lambda: presses[0] > 0
 
 
+def local_executor(jobs: int) -> Executor:
+    """The default executor: each task in a process forked for it, ``jobs`` at once."""
+
+    def execute(
+        tasks: Sequence[Task], progress: Progress | None, workers: int
+    ) -> tuple[list[tuple[Task, PointResult]], bool]:
+        return _run_each_in_its_own_process(tasks, jobs, progress, workers)
+
+    return execute
+
+
 def _run_each_in_its_own_process(
-    tasks: Sequence[_Task],
+    tasks: Sequence[Task],
     jobs: int,
-    progress: Callable[[int, int], None] | None,
+    progress: Progress | None,
     workers: int = 1,
-) -> tuple[list[tuple[_Task, PointResult]], bool]:
+) -> tuple[list[tuple[Task, PointResult]], bool]:
     """Every task in a fresh process forked for it, ``jobs`` at once, each with ``workers``
     solver processes: each point starts from the same state (no caches or allocations left by
     another point). A first Ctrl-C (which reaches the running points too) starts nothing more;
@@ -128,15 +172,15 @@ def _run_each_in_its_own_process(
     forks = "fork" in multiprocessing.get_all_start_methods()
     context: Any = multiprocessing.get_context("fork" if forks else "spawn")
     pending = list(tasks)
-    running: dict[Connection, tuple[BaseProcess, _Task]] = {}
-    finished: list[tuple[_Task, PointResult]] = []
+    running: dict[Connection, tuple[BaseProcess, Task]] = {}
+    finished: list[tuple[Task, PointResult]] = []
     done = 0
 
     def end_running() -> None:
         for child, _ in running.values():
             child.terminate()
 
-    with _ctrl_c_counted(end_running) as pressed:
+    with ctrl_c_counted(end_running) as pressed:
         try:
             while running or (pending and not pressed()):
                 while pending and len(running) < jobs and not pressed():
@@ -181,9 +225,10 @@ def sweep(
     axes: Sequence[Axis],
     jobs: int,
     log_dir: Path | None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Progress | None = None,
     repeat: int = 1,
     workers: int = 1,
+    executor: Executor | None = None,
 ) -> SweepResult:
     """The grid's points and their SL-AC references, each in its own process, ``jobs`` at once:
     they run under the same load, so eq. 29 compares like with like. With ``repeat`` N, all of
@@ -191,7 +236,8 @@ def sweep(
     each point's compute is the repeats' medians. Ctrl-C starts nothing more; the runs that are
     going stop at their next instant (their logs are finished) and the sweep returns what it
     has, marked interrupted. Each run has ``workers`` solver processes of its own (1: none;
-    the points already run ``jobs`` at once)."""
+    the points already run ``jobs`` at once). ``executor`` runs them (default: the local
+    processes, ``jobs`` at once; another decides how many run at once itself)."""
     points = grid(axes)
     stem = Path(path).stem
 
@@ -206,18 +252,19 @@ def sweep(
         if key is not None and key not in wanted:
             wanted[key] = p
     # the references first: a sweep stopped early keeps them for the points that ran
-    tasks: list[_Task] = []
+    tasks: list[Task] = []
     for k in range(1, max(1, repeat) + 1):
         if controller != REFERENCE:
             tasks += [
-                _Task("reference", (key, k), (source, path, REFERENCE, p, log_for(REFERENCE, p, k)))
+                Task("reference", (key, k), (source, path, REFERENCE, p, log_for(REFERENCE, p, k)))
                 for key, p in wanted.items()
             ]
         tasks += [
-            _Task("point", (p.index, k), (source, path, controller, p, log_for(controller, p, k)))
+            Task("point", (p.index, k), (source, path, controller, p, log_for(controller, p, k)))
             for p in points
         ]
-    finished, interrupted = _run_each_in_its_own_process(tasks, max(1, jobs), progress, workers)
+    execute = executor or local_executor(max(1, jobs))
+    finished, interrupted = execute(tasks, progress, workers)
     point_runs: dict[int, list[tuple[int, PointResult]]] = {}
     reference_runs: dict[str, list[tuple[int, PointResult]]] = {}
     for task, r in finished:
