@@ -206,12 +206,23 @@ def sweep_command(
             "default is 1.",
         ),
     ] = 1,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            metavar="local|dask|dask://HOST:PORT",
+            help="Who runs the points: local processes (the default); dask, a Dask LocalCluster "
+            "of --jobs workers on this machine; dask://HOST:PORT, the Dask scheduler there and "
+            "as many points at once as its workers have threads. The results and logs are the "
+            "same, compute aside (pip install 'atcctl[dask]').",
+        ),
+    ] = "local",
 ) -> None:
     """Run one controller over a grid of settings, each point in its own process, and tabulate
     every point's metrics and compute against SL-AC's (eq. 29)."""
     from atcctl.cli_sweep import sweep_grid
 
-    sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat, workers)
+    sweep_grid(file, controller, settings, jobs, out, as_json, plots, repeat, workers, executor)
 
 
 @app.command("expand")

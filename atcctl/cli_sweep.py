@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -37,7 +38,7 @@ from atcctl.model.grid import (
 from atcctl.model.resolve import derive_controller, no_such_controller
 from atcctl.model.results import Compute, ResultDocument
 from atcctl.report.render import render
-from atcctl.sweep import sweep
+from atcctl.sweep import ExecutorError, parse_executor, sweep
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -63,6 +64,7 @@ def sweep_grid(
     plots: Path | None,
     repeat: int = 1,
     workers: int = 1,
+    executor: str = "local",
 ) -> None:
     # a sweep's table has a column per layer, and with repeats a range under each figure
     stdout, err = consoles(width=160 if repeat <= 1 else 200)
@@ -77,6 +79,15 @@ def sweep_grid(
         raise fail(err, f"--repeat must be at least 1, found {repeat}")
     if workers < 1:
         raise fail(err, f"--workers must be at least 1, found {workers}")
+    try:
+        address = parse_executor(executor)
+    except ExecutorError as e:
+        raise fail(err, str(e)) from None
+    if address is not None:
+        from atcctl.sweep_dask import INSTALL, dask_installed
+
+        if not dask_installed():  # said before the grid is checked, which takes a while
+            raise fail(err, f"--executor {executor} needs Dask, which is not installed: {INSTALL}")
     base = _check(source, file, (), err)
     if base.scenario is None:
         for d in base.diagnostics:
@@ -111,18 +122,21 @@ def sweep_grid(
     if plots is not None:
         ensure_directory(plots, "--plots", err)
     n_points = len(grid(axes))
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=True,
-        disable=not err.is_terminal,
-        # no refresh thread: the points are forked from this process, and a child must not
-        # inherit the console's lock held by that thread
-        auto_refresh=False,
-    ) as bar:
+    with (
+        ExitStack() as stack,
+        Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+            disable=not err.is_terminal,
+            # no refresh thread: the points are forked from this process, and a child must not
+            # inherit the console's lock held by that thread
+            auto_refresh=False,
+        ) as bar,
+    ):
         times = f" × {repeat}" if repeat > 1 else ""
         task = bar.add_task(
             f"{file.name} · {controller} · {n_points} points and SL-AC{times}", total=None
@@ -131,7 +145,17 @@ def sweep_grid(
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total, refresh=True)
 
-        result = sweep(source, str(file), controller, axes, jobs, out, progress, repeat, workers)
+        runner = None
+        if address is not None:
+            from atcctl.sweep_dask import dask_executor
+
+            try:
+                runner = stack.enter_context(dask_executor(address, jobs))
+            except ExecutorError as e:
+                raise fail(err, str(e)) from None
+        result = sweep(
+            source, str(file), controller, axes, jobs, out, progress, repeat, workers, runner
+        )
     if result.interrupted:
         err.print(
             f"[yellow]interrupted[/yellow]: {len(result.points)} of {n_points} points "

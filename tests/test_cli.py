@@ -226,7 +226,17 @@ def modules_after(*args: str) -> set[str]:
     return set(done.stdout.split("\n")[-2].split())
 
 
-HEAVY = {"numpy", "scipy", "qpsolvers", "piqp", "clarabel", "matplotlib", "mcap"}
+HEAVY = {
+    "numpy",
+    "scipy",
+    "qpsolvers",
+    "piqp",
+    "clarabel",
+    "matplotlib",
+    "mcap",
+    "dask",
+    "distributed",
+}
 
 
 @pytest.mark.parametrize(
