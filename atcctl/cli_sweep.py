@@ -5,6 +5,7 @@ atcctl.sweep."""
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from pathlib import Path
@@ -142,8 +143,18 @@ def sweep_grid(
             f"{file.name} · {controller} · {n_points} points and SL-AC{times}", total=None
         )
 
+        started = time.perf_counter()
+
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total, refresh=True)
+            if not err.is_terminal and done > 0:
+                # the bar is hidden on a stderr that is no terminal (a pipe, a CI log): a
+                # plain line per run finished (issue 14's friction: a piped sweep was silent)
+                err.print(
+                    f"{file.name} · {controller}: {done}/{total} runs done, "
+                    f"{time.perf_counter() - started:,.0f} s elapsed",
+                    highlight=False,
+                )
 
         runner = None
         if address is not None:
@@ -159,8 +170,13 @@ def sweep_grid(
     if result.interrupted:
         err.print(
             f"[yellow]interrupted[/yellow]: {len(result.points)} of {n_points} points "
-            "ran (runs stopped early are marked in their results); logs are in "
-            f"{out}"
+            + (
+                "ran (runs stopped early are marked in their results); logs are in "
+                if address is None
+                else "ran (runs that had not finished were cancelled, and left no log); the "
+                "finished runs' logs are in "
+            )
+            + f"{out}"
         )
     failed = [r for r in result.points if r.result is None]
     odd = [r for r in result.points if r.result is not None and not r.result.repeats_identical]

@@ -159,6 +159,11 @@ def test_sweep_cli(tmp_path: Path) -> None:
     )
     assert ok.exit_code == 0, ok.output
     assert (tmp_path / "small.sweep.png").stat().st_size > 10_000
+    # stderr is no terminal here: a plain line per run (two points and SL-AC's reference)
+    done = [x for x in ok.stderr.splitlines() if "runs done" in x]
+    assert [x.split(",")[0] for x in done] == [
+        f"small.atc · blc: {k}/3 runs done" for k in (1, 2, 3)
+    ]
     bad_name = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "ruogh.period=60"])
     assert bad_name.exit_code == 2 and "did you mean 'rough'" in bad_name.output
     bad_value = runner.invoke(app, ["sweep", str(f), "-c", "blc", "--set", "rough.period=60km"])
