@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -43,23 +42,8 @@ def degrees_of(metres: float) -> float:
 
 
 @pytest.fixture(scope="module")
-def bs(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """BlueSky initialized once, headless, with its pure-Python conflict detection."""
-    import bluesky
-
-    workdir = tmp_path_factory.mktemp("bluesky")
-    default = (resources.files("bluesky.resources") / "default.cfg").read_text()
-    lines = [
-        "prefer_compiled = False"
-        if line.startswith("prefer_compiled")
-        else ("enabled_plugins = []" if line.startswith("enabled_plugins") else line)
-        for line in default.splitlines()
-    ]
-    config = workdir / "settings.cfg"
-    config.write_text("\n".join(lines) + "\n")
-    bluesky.init(mode="sim", detached=True, configfile=str(config), workdir=str(workdir))
-    assert not bluesky.settings.prefer_compiled
-    return bluesky
+def bs(bluesky_sim: Any) -> Any:
+    return bluesky_sim  # tests/conftest.py
 
 
 def start(bs: Any, aircraft: list[tuple[float, float, float]], method: str = "BOTH") -> None:

@@ -1,13 +1,12 @@
 """BlueSky loads what export-scn writes (the optional ``bluesky`` extra: ``pip install
 atcctl[bluesky]``; skipped without it): every example's aircraft start where atcctl's do, as
 B744s at FL300 at atcctl's speed as TAS, and its areas are there; a run's replay flies where
-the run flew. BlueSky runs headless in this process (tests/control/test_mvp_bluesky.py
-initializes it the same way; whichever module runs first does it)."""
+the run flew. BlueSky runs headless in this process (tests/conftest.py's bluesky_sim, shared
+with tests/control/test_mvp_bluesky.py: it can be initialized once per process)."""
 
 from __future__ import annotations
 
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -29,22 +28,8 @@ ORIGIN = Origin()
 
 
 @pytest.fixture(scope="module")
-def bs(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    import bluesky
-
-    if bluesky.traf is None:  # BlueSky can be initialized once per process
-        workdir = tmp_path_factory.mktemp("bluesky")
-        default = (resources.files("bluesky.resources") / "default.cfg").read_text()
-        lines = [
-            "prefer_compiled = False"
-            if line.startswith("prefer_compiled")
-            else ("enabled_plugins = []" if line.startswith("enabled_plugins") else line)
-            for line in default.splitlines()
-        ]
-        config = workdir / "settings.cfg"
-        config.write_text("\n".join(lines) + "\n")
-        bluesky.init(mode="sim", detached=True, configfile=str(config), workdir=str(workdir))
-    return bluesky
+def bs(bluesky_sim: Any) -> Any:
+    return bluesky_sim  # tests/conftest.py
 
 
 def load(bs: Any, scn: Path, aircraft: int) -> None:
