@@ -344,10 +344,11 @@ def test_plot_exit_codes(
 @pytest.mark.parametrize(
     ("source", "kinds"),
     [
-        (HEAD_ON, ("trajectory", "clearance", "separation", "compute")),
+        # no forbidden area: no clearance plot (it was an empty one)
+        (HEAD_ON, ("trajectory", "separation", "compute")),
         (OBSTACLE, ("trajectory", "clearance", "compute")),
     ],
-    ids=["two aircraft", "one aircraft"],
+    ids=["two aircraft, no area", "one aircraft, an area"],
 )
 def test_compare_plots(source: str, kinds: tuple[str, ...], tmp_path: Path) -> None:
     scenario = tmp_path / "case.atc"
