@@ -164,10 +164,15 @@ class LayerSolver:
     scenario: Scenario
     memory: dict[int, _Memory] = field(default_factory=dict)
     pool: SolvePool = field(default_factory=SolvePool)
+    # the minimum its separation keeps; None: the layer's own (Layer.sample_minimum_m). A
+    # bi-level controller's global layer gets BiLevel.global_minimum_m.
+    minimum_m: float | None = None
 
     def __post_init__(self) -> None:
         self.centers, self.radii = forbidden_areas(self.scenario)
         self.options = _options(self.layer)
+        if self.minimum_m is None:
+            self.minimum_m = self.layer.sample_minimum_m(self.scenario.settings.separation_m)
 
     def ocp(
         self,
@@ -205,9 +210,7 @@ class LayerSolver:
             u_prev=u_prev,
             centers=self.centers,
             radii=self.radii,
-            separation_m=layer.sample_minimum_m(self.scenario.settings.separation_m)
-            if layer.separation and n > 1
-            else None,
+            separation_m=self.minimum_m if layer.separation and n > 1 else None,
             closest_approach=layer.closest_approach,
             **extra,  # type: ignore[arg-type]
         )
@@ -350,7 +353,12 @@ class BiLevelController:
     pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario, pool=self.pool)
+        self.global_solver = LayerSolver(
+            self.spec.global_layer,
+            self.scenario,
+            pool=self.pool,
+            minimum_m=self.spec.global_minimum_m(self.scenario.settings.separation_m),
+        )
         self.local_solver = LayerSolver(self.spec.local_layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 

@@ -288,6 +288,24 @@ class BiLevel:
     def layers(self) -> tuple[Layer, ...]:
         return (self.global_layer, self.local_layer)
 
+    def global_minimum_m(self, delta_m: float) -> float:
+        """The separation the global layer keeps at its samples. With `separation on` there and
+        separation on the local level too, eq. 34's form for the local layer's minimum D_d:
+        √(D_d² + (v_max·c_r)²), so that the global plan, flown as planned, keeps D_d between
+        its samples too, and the local layer can always follow its setpoints (with δ alone,
+        the global plan dipped to √(δ² − (v·c_r)²) between its samples, 7.05 km at 30 s, and
+        the local layer, 2 km from its setpoints, could not turn out of the way: infeasible,
+        elastic, and a loss of separation; docs/control.md, "Bi-level"). Otherwise the global
+        layer's own (Layer.sample_minimum_m): its minimum, `separation samples`, closest
+        approach rows, or a decentralised local layer (separation off, W231's case)."""
+        g, local = self.global_layer, self.local_layer
+        kept = g.sample_minimum_m(delta_m)
+        if g.separation_m is not None or g.separation_samples or g.closest_approach:
+            return kept
+        if not local.separation:
+            return kept
+        return math.hypot(local.sample_minimum_m(delta_m), g.speed.high * g.period_s)
+
 
 class ReactiveKind(StrEnum):
     MVP = "mvp"  # BlueSky's Modified Voltage Potential: detect, resolve, resume
