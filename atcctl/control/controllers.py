@@ -372,11 +372,18 @@ class BiLevelController:
 
     def _global_start(self, t_ms: int, i: int, plant: PlantView) -> Array:
         """Feedback on: the measured state. Off: the global layer's own prediction for now
-        (its plan's first step), when it has one for this instant."""
+        (its plan's first step), when it has one for this instant and the aircraft is within
+        the setpoint radius of it; else the measured state. Farther, the local layer did not
+        keep the aircraft in its circle, and a prediction it is not at is no start: at a fixed
+        speed the lag behind it never closes, every later setpoint is out of reach, and the
+        global plan keeps apart where the aircraft are not (phase III: up to 14 km)."""
         predicted = self.predicted.get(i)
+        measured = np.asarray(plant.states[i], dtype=float)
         if not self.spec.setpoints.feedback and predicted is not None and predicted[0] == t_ms:
-            return predicted[1]
-        return np.asarray(plant.states[i], dtype=float)
+            drift = float(np.linalg.norm(measured[:2] - predicted[1][:2]))
+            if drift <= self.spec.setpoints.radius_m:
+                return predicted[1]
+        return measured
 
     def on_global(self, t_ms: int, plant: PlantView) -> list[Record]:
         group = [int(i) for i in plant.active_indices()]
