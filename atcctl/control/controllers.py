@@ -14,7 +14,7 @@ starts stay here, so the results are the same either way.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -24,6 +24,7 @@ from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
 from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import (
+    FEASIBLE_M,
     SqpOptions,
     SqpResult,
     SqpStatus,
@@ -242,7 +243,13 @@ class LayerSolver:
         guess, lam = self._warm(group, t_ms)
         clusters = None if self.pool.serial else self.pool.solve_clusters
         result = solve(ocp, self._start(ocp, guess), self.options, lam, clusters)
-        return self._settle(t_ms, group, ocp, guess, result)
+        return self.settle(t_ms, group, ocp, guess, result)
+
+    def solve_from(self, ocp: Ocp, start: SqpResult) -> SqpResult:
+        """A solve of ``ocp`` started from a result's plan and costates (no tie-break: the
+        plan has chosen its sides), not remembered: :meth:`settle` keeps the one used."""
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        return solve(ocp, start.inputs, self.options, start.costates, clusters)
 
     def solve_groups(
         self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp]
@@ -260,11 +267,11 @@ class LayerSolver:
         ]
         results = self.pool.solve_all(jobs, self.options)
         return [
-            self._settle(t_ms, g, ocp, guess, result)
+            self.settle(t_ms, g, ocp, guess, result)
             for g, ocp, (guess, _), result in zip(groups, ocps, starts, results, strict=True)
         ]
 
-    def _settle(
+    def settle(
         self, t_ms: int, group: Sequence[int], ocp: Ocp, guess: Array | None, result: SqpResult
     ) -> Solved:
         """A solve's outcome: its plan remembered as the next warm start, or the fallback."""
@@ -376,12 +383,13 @@ class BiLevelController:
         the setpoint radius of it; else the measured state. Farther, the local layer did not
         keep the aircraft in its circle, and a prediction it is not at is no start: at a fixed
         speed the lag behind it never closes, every later setpoint is out of reach, and the
-        global plan keeps apart where the aircraft are not (phase III: up to 14 km)."""
+        global plan keeps apart where the aircraft are not (phase III: up to 14 km). Only with
+        separation on at both levels (BiLevel.separation_on_both); else the prediction."""
         predicted = self.predicted.get(i)
         measured = np.asarray(plant.states[i], dtype=float)
         if not self.spec.setpoints.feedback and predicted is not None and predicted[0] == t_ms:
             drift = float(np.linalg.norm(measured[:2] - predicted[1][:2]))
-            if drift <= self.spec.setpoints.radius_m:
+            if drift <= self.spec.setpoints.radius_m or not self.spec.separation_on_both:
                 return predicted[1]
         return measured
 
@@ -460,7 +468,63 @@ class BiLevelController:
                     self._constraints(t_ms, group),
                 )
             )
-        return _solve_groups(self.local_solver, t_ms, groups, ocps)
+        if not self.spec.separation_on_both:
+            return _solve_groups(self.local_solver, t_ms, groups, ocps)
+        (group,), (ocp,) = groups, ocps
+        outcome = self._separation_first(
+            t_ms, group, ocp, self.local_solver.solve(t_ms, group, ocp)
+        )
+        return _group_records(self.local_solver, t_ms, group, ocp, outcome)
+
+    def _separation_first(self, t_ms: int, group: Sequence[int], ocp: Ocp, first: Solved) -> Solved:
+        """Separation before the setpoints: when the local plan breaks a pair's separation, the
+        aircraft of the broken pairs are solved again without their setpoint circles, from that
+        plan, while that lowers the worst separation violation (elastic mode prices every row
+        alike, and traded the separation for the circles). Those aircraft leave their circles;
+        the next global solve starts them from where they are (:meth:`_global_start`)."""
+        best, _, failed = first
+        tried = [best]
+        dropped = np.zeros(ocp.n_aircraft, dtype=bool)
+        has_circles = np.isin(np.arange(ocp.n_aircraft), ocp.sp_aircraft)
+        i, j = np.triu_indices(ocp.n_aircraft, 1)
+        while not failed:
+            terms = ocp.violation_terms(best.states)
+            broken = terms.get("separation", np.zeros((0, 0))).max(axis=1, initial=0.0) > FEASIBLE_M
+            involved = np.zeros_like(dropped)
+            involved[i[broken]] = involved[j[broken]] = True
+            if not (involved & ~dropped & has_circles).any():
+                break
+            dropped |= involved
+            keep = ~dropped[ocp.sp_aircraft]
+            relaxed = replace(
+                ocp,
+                sp_aircraft=ocp.sp_aircraft[keep],
+                sp_step=ocp.sp_step[keep],
+                sp_center=ocp.sp_center[keep],
+                sp_radius=ocp.sp_radius[keep],
+            )
+            trial = self.local_solver.solve_from(relaxed, best)
+            tried.append(trial)
+            if not trial.ok or _separation_violation(ocp, trial) >= _separation_violation(
+                ocp, best
+            ):
+                break
+            best = trial
+        if len(tried) == 1:
+            return first
+        total = replace(
+            best,
+            violation=ocp.violation(best.states),  # the dropped circles count
+            elastic=True,
+            iterations=sum(t.iterations for t in tried),
+            total_time=sum(t.total_time for t in tried),
+            build_time=sum(t.build_time for t in tried),
+            solve_time=sum(t.solve_time for t in tried),
+            total_cpu_time=sum(t.total_cpu_time for t in tried),
+            build_cpu_time=sum(t.build_cpu_time for t in tried),
+            solve_cpu_time=sum(t.solve_cpu_time for t in tried),
+        )
+        return self.local_solver.settle(t_ms, group, ocp, None, total)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
@@ -508,6 +572,12 @@ class BiLevelController:
             np.array(centers).reshape(-1, 2),
             np.full(len(rows), sp.radius_m),
         )
+
+
+def _separation_violation(ocp: Ocp, result: SqpResult) -> float:
+    """The worst separation violation of a result's plan (m)."""
+    sep = ocp.violation_terms(result.states).get("separation")
+    return float(sep.max()) if sep is not None and sep.size else 0.0
 
 
 def build_controller(

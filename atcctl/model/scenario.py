@@ -298,13 +298,20 @@ class BiLevel:
         elastic, and a loss of separation; docs/control.md, "Bi-level"). Otherwise the global
         layer's own (Layer.sample_minimum_m): its minimum, `separation samples`, closest
         approach rows, or a decentralised local layer (separation off, W231's case)."""
-        g, local = self.global_layer, self.local_layer
-        kept = g.sample_minimum_m(delta_m)
-        if g.separation_m is not None or g.separation_samples or g.closest_approach:
-            return kept
-        if not local.separation:
-            return kept
-        return math.hypot(local.sample_minimum_m(delta_m), g.speed.high * g.period_s)
+        g = self.global_layer
+        if not self.separation_on_both:
+            return g.sample_minimum_m(delta_m)
+        return math.hypot(self.local_layer.sample_minimum_m(delta_m), g.speed.high * g.period_s)
+
+    @property
+    def separation_on_both(self) -> bool:
+        """`separation on` in the global layer (no minimum of its own, not `samples`, no
+        closest-approach rows) and separation in the local layer: blc-sep's case, where the
+        global layer's minimum, the feedback-off start and the local layer's separation before
+        its setpoints follow docs/control.md, "Bi-level"."""
+        g = self.global_layer
+        plain = g.separation_m is None and not g.separation_samples and not g.closest_approach
+        return g.separation and plain and self.local_layer.separation
 
 
 class ReactiveKind(StrEnum):
