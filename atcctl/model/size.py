@@ -183,9 +183,11 @@ def problem_size(
     layer: Layer,
     group: Sequence[Aircraft],
     setpoint_rows: int = 0,
+    minimum_m: float | None = None,
 ) -> ProblemSize:
     """The QP of ``layer``'s first solve for ``group`` (the aircraft at their initial states, all
-    planned together), and its estimated cost."""
+    planned together), and its estimated cost. ``minimum_m``: the separation its pair rows are
+    pruned with (:func:`pruned_minimum_m`); None: the layer's own."""
     n, big_n, h = len(group), layer.horizon, layer.period_s
     areas: Sequence[ForbiddenArea] = scenario.forbidden
     accel_free, turn_free = _free_inputs(layer)
@@ -210,7 +212,9 @@ def problem_size(
     nnz_g += 2 * circle_rows  # the position of one aircraft
 
     pair_rows = fill = 0
-    delta = layer.sample_minimum_m(scenario.settings.separation_m)
+    delta = (
+        layer.sample_minimum_m(scenario.settings.separation_m) if minimum_m is None else minimum_m
+    )
     if layer.separation and n > 1:
         first = [big_n + 1] * n
         within = at_first = 0
@@ -300,6 +304,16 @@ def _setpoint_rows(controller: BiLevel, aircraft: int) -> int:
     return aircraft * (min(sp.count, planned, within) // q)
 
 
+def pruned_minimum_m(scenario: Scenario, controller: Controller, layer: Layer) -> float:
+    """The separation ``layer``'s pair rows are pruned with in ``controller``: a bi-level
+    controller's global layer, BiLevel.global_minimum_m (the largest of its pair minima);
+    else the layer's own."""
+    delta = scenario.settings.separation_m
+    if isinstance(controller, BiLevel) and layer.role is Role.GLOBAL:
+        return controller.global_minimum_m(delta)
+    return layer.sample_minimum_m(delta)
+
+
 def layer_size(scenario: Scenario, controller: Controller, layer: Layer) -> ProblemSize | None:
     """The largest problem ``layer`` solves at the start of a run of ``controller``: all
     aircraft together with separation on (and more than one), else the aircraft whose problem
@@ -311,7 +325,8 @@ def layer_size(scenario: Scenario, controller: Controller, layer: Layer) -> Prob
     per_aircraft = (
         _setpoint_rows(bilevel, 1) if bilevel is not None and layer.role is Role.LOCAL else 0
     )
+    minimum = pruned_minimum_m(scenario, controller, layer)
     if layer.separation and len(aircraft) > 1:
-        return problem_size(scenario, layer, aircraft, per_aircraft * len(aircraft))
-    sizes = [problem_size(scenario, layer, (ac,), per_aircraft) for ac in aircraft]
+        return problem_size(scenario, layer, aircraft, per_aircraft * len(aircraft), minimum)
+    sizes = [problem_size(scenario, layer, (ac,), per_aircraft, minimum) for ac in aircraft]
     return max(sizes, key=lambda s: (s.seconds, s.memory_bytes))

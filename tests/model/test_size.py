@@ -14,7 +14,7 @@ from atcctl.control.ocp import Ocp, QpBuilder
 from atcctl.control.sqp import initial_guess
 from atcctl.model.resolve import derive_controller
 from atcctl.model.scenario import BiLevel, Controller, Layer, Role, Scenario
-from atcctl.model.size import _setpoint_rows, problem_size, steps_in_reach
+from atcctl.model.size import _setpoint_rows, problem_size, pruned_minimum_m, steps_in_reach
 from atcctl.sim.plant import Plant
 from tests.conftest import EXAMPLES
 from tests.lint.test_size import converging
@@ -57,7 +57,11 @@ def compare(scenario: Scenario, monkeypatch: pytest.MonkeyPatch) -> int:
             local = isinstance(spec, BiLevel) and layer.role is Role.LOCAL
             setpoints = _setpoint_rows(spec, len(group)) if isinstance(spec, BiLevel) else 0
             est = problem_size(
-                scenario, layer, [scenario.aircraft[i] for i in group], setpoints if local else 0
+                scenario,
+                layer,
+                [scenario.aircraft[i] for i in group],
+                setpoints if local else 0,
+                pruned_minimum_m(scenario, spec, layer),
             )
             builder = QpBuilder(ocp)
             u = initial_guess(ocp)
