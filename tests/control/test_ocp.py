@@ -192,3 +192,58 @@ def test_give_way_is_decided_by_who_has_the_other_on_its_right() -> None:
     assert give_way(head_on, horizon, 9260.0).tolist() == [0.0]
     assert give_way(overtake, horizon, 9260.0).tolist() == [0.0]
     assert give_way(np.array([a, b]), 200.0, 9260.0).tolist() == [0.0]
+
+
+def test_chord_minima_keep_the_minimum_between_samples_head_on_and_side_by_side() -> None:
+    from atcctl.control.ocp import chord_minima
+
+    # 0 and 1 head-on, 1 and 2 side by side 20 km apart at the same speed and heading
+    ocp = make_ocp(
+        [[0, 0, 200, EAST], [100 * KM, 0, 200, WEST], [100 * KM, 20 * KM, 200, WEST]],
+        [[300 * KM, 0], [-200 * KM, 0], [-200 * KM, 20 * KM]],
+        horizon=6,
+        separation_m=11_200.0,
+    )
+    minima = chord_minima(ocp.rollout(np.zeros((3, 6, 2))), 9_480.0, 11_200.0)
+    assert minima.shape == (3, 6)
+    head_on = math.hypot(9_480.0, 200.0 * 30.0)  # c/2 = v·c: eq. 34's margin, above the cap
+    np.testing.assert_allclose(minima[0], min(head_on, 11_200.0))
+    np.testing.assert_allclose(minima[2], 9_480.0)  # pair (1, 2): no relative motion
+    # the pair minima are what the violation and the rows measure against
+    tight = dataclasses.replace(ocp, pair_minimum_m=minima)
+    d = tight.pair_distances(tight.rollout(np.zeros((3, 6, 2))))
+    np.testing.assert_allclose(
+        tight.violation_terms(tight.rollout(np.zeros((3, 6, 2))))["separation"],
+        np.maximum(0.0, minima - d),
+    )
+
+
+def test_pair_minima_equal_to_the_scalar_build_the_same_qp() -> None:
+    from atcctl.control.ocp import QpBuilder
+
+    ocp = crossing_pair(closest=True)
+    assert ocp.separation_m is not None
+    same = dataclasses.replace(ocp, pair_minimum_m=np.full((1, ocp.horizon), ocp.separation_m))
+    inputs = np.zeros((2, ocp.horizon, 2))
+    states = ocp.rollout(inputs)
+    costates = ocp.adjoint_costates(inputs, states)
+    a = QpBuilder(ocp).build(inputs, states, costates, None)
+    b = QpBuilder(same).build(inputs, states, costates, None)
+    assert (a.G != b.G).nnz == 0
+    np.testing.assert_array_equal(a.h, b.h)
+
+
+def test_subset_keeps_the_pair_minima_of_the_chosen_aircraft() -> None:
+    ocp = make_ocp(
+        np.array([[0, 0, 200, 0.0], [1000, 0, 200, 0.0], [2000, 0, 200, 0.0]]),
+        np.array([[0, 1e5], [1000, 1e5], [2000, 1e5]]),
+        horizon=2,
+        separation_m=10_000.0,
+    )
+    # pairs (0, 1), (0, 2), (1, 2)
+    minima = np.array([[9_000.0, 9_100.0], [9_200.0, 9_300.0], [9_400.0, 9_500.0]])
+    ocp = dataclasses.replace(ocp, pair_minimum_m=minima)
+    np.testing.assert_array_equal(ocp.subset(np.array([2, 0])).pair_minimum_m, minima[[1]])
+    np.testing.assert_array_equal(ocp.subset(np.array([1, 2])).pair_minimum_m, minima[[2]])
+    with pytest.raises(ValueError, match="at most separation_m"):
+        dataclasses.replace(ocp, pair_minimum_m=minima + 1_000.0)

@@ -2,13 +2,14 @@
 (docs/control.md, "One layer = one MPC").
 
 - problem.py: the problem's data (Ocp), its exact cost and constraint violations;
-- geometry.py: closest approach between samples, tangent half-planes, exit sides;
+- geometry.py: closest approach between samples, tangent half-planes, exit sides, the
+  pairs' minima from a plan's chords;
 - sparsity.py: the pruned rows, the column layout and the cached sparsity patterns;
 - transcription.py: the QP at an iterate (QpBuilder), one method per family of rows;
 - scales.py: the array types and the units inside the QP.
 """
 
-from atcctl.control.ocp.geometry import PATH_GRID, closest_approach
+from atcctl.control.ocp.geometry import PATH_GRID, chord_minima, closest_approach
 from atcctl.control.ocp.problem import (
     MIN_TERMINAL_DISTANCE,
     L1Term,
@@ -44,6 +45,7 @@ __all__ = [
     "Layout",
     "Ocp",
     "QpBuilder",
+    "chord_minima",
     "closest_approach",
     "input_changes",
     "l1_terms",

@@ -224,6 +224,21 @@ def relative_track(heading_i: Array, heading_j: Array) -> Array:
     return np.where(np.hypot(dx, dy) > 1e-9, np.arctan2(dx, dy), heading_i)
 
 
+def chord_minima(states: Array, keep_m: float, upper_m: float) -> Array:
+    """(pairs in np.triu_indices order, N): the separation at each pair's samples 1..N that
+    keeps ``keep_m`` on the straight chords between them, for the relative motion of the plan
+    ``states`` (n, N+1, 4), at most ``upper_m``. A chord of length c whose ends are M from the
+    other aircraft comes within √(M² − (c/2)²) of it, so M = √(D² + (c/2)²), with c the
+    longer of the two chords that meet at the sample (the last sample's own). Head-on at
+    v_max, c/2 = v_max·c_r: eq. 34's margin; a pair flying side by side keeps D."""
+    i, j = np.triu_indices(states.shape[0], 1)
+    relative = states[i, :, :2] - states[j, :, :2]  # (pairs, N+1, 2)
+    chord = np.linalg.norm(np.diff(relative, axis=1), axis=-1)  # the interval before state k
+    after = np.concatenate([chord[:, 1:], chord[:, -1:]], axis=1)
+    minima: Array = np.minimum(np.hypot(keep_m, np.maximum(chord, after) / 2), upper_m)
+    return minima
+
+
 def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
     """Per pair (np.triu_indices order): +1 when i gives way to j, -1 when j gives way to i, 0
     when there is no tie to break or the rules of the air do not decide it (head-on and

@@ -52,6 +52,10 @@ class Ocp:
     centers: Array = field(default_factory=lambda: np.zeros((0, 2)))  # (m, 2)
     radii: Array = field(default_factory=lambda: np.zeros(0))  # (m,)
     separation_m: float | None = None
+    # (pairs in np.triu_indices order, N): each pair's minimum at state k (1..N), at most
+    # separation_m, which then bounds them for the screening (sparsity.prune, near_pairs);
+    # None: separation_m for every pair (pair_minima)
+    pair_minimum_m: Array | None = None
     # setpoint circles: the plan of aircraft sp_aircraft[i] at state index sp_step[i] (1..N)
     sp_aircraft: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     sp_step: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -102,15 +106,33 @@ class Ocp:
             )
         if np.any(self.sp_step < 1) or np.any(self.sp_step > self.horizon):
             raise ValueError(f"setpoint steps must lie in 1..{self.horizon}, found {self.sp_step}")
+        if self.pair_minimum_m is not None:
+            expected = (n * (n - 1) // 2, self.horizon)
+            if self.separation_m is None or self.pair_minimum_m.shape != expected:
+                raise ValueError(
+                    f"expected pair_minimum_m of shape {expected} with separation_m, found "
+                    f"{self.pair_minimum_m.shape} with separation_m {self.separation_m}"
+                )
+            if np.any(self.pair_minimum_m > self.separation_m):
+                raise ValueError(
+                    f"expected pair minima at most separation_m ({self.separation_m} m), found "
+                    f"up to {self.pair_minimum_m.max()} m"
+                )
 
     def subset(self, aircraft: IntArray) -> Ocp:
         """The problem of these aircraft alone (indices into this one, in this order): their
-        states, targets and setpoints; the circles and the separation unchanged."""
+        states, targets, setpoints and pair minima; the circles and the separation unchanged."""
         renumber = np.full(self.n_aircraft, -1, dtype=np.int64)
         renumber[aircraft] = np.arange(aircraft.size, dtype=np.int64)
         sp = renumber[self.sp_aircraft] >= 0
+        pair_minimum = self.pair_minimum_m
+        if pair_minimum is not None:
+            a, b = np.triu_indices(aircraft.size, 1)
+            lo, hi = np.minimum(aircraft[a], aircraft[b]), np.maximum(aircraft[a], aircraft[b])
+            pair_minimum = pair_minimum[pair_index(self.n_aircraft, lo, hi)]
         return replace(
             self,
+            pair_minimum_m=pair_minimum,
             x0=self.x0[aircraft],
             targets=self.targets[aircraft],
             u_prev=self.u_prev[aircraft],
@@ -184,13 +206,20 @@ class Ocp:
             d = np.linalg.norm(p[:, :, None, :] - self.centers, axis=-1)
             out["forbidden"] = np.maximum(0.0, self.radii - d)
         if self.separation_m is not None and self.n_aircraft > 1:
-            out["separation"] = np.maximum(0.0, self.separation_m - self.pair_distances(states))
+            out["separation"] = np.maximum(0.0, self.pair_minima - self.pair_distances(states))
         if self.sp_step.size:
             q = states[self.sp_aircraft, self.sp_step, :2]
             out["setpoints"] = np.maximum(
                 0.0, np.linalg.norm(q - self.sp_center, axis=1) - self.sp_radius
             )
         return out
+
+    @property
+    def pair_minima(self) -> float | Array:
+        """The separation each pair keeps at each state k (1..N): ``pair_minimum_m`` (pairs, N),
+        or the scalar ``separation_m`` for all."""
+        assert self.separation_m is not None
+        return self.separation_m if self.pair_minimum_m is None else self.pair_minimum_m
 
     def pair_distances(self, states: Array) -> Array:
         """(pairs in np.triu_indices order, N): each pair's distance at state k (1..N), or with
@@ -261,6 +290,12 @@ class Ocp:
             later = np.einsum("nij,ni->nj", a[:, k], lam[:, k])
             lam[:, k - 1] += np.where((k < ends)[:, None], later, 0.0)
         return lam
+
+
+def pair_index(n: int, i: IntArray, j: IntArray) -> IntArray:
+    """The index of pair (i, j), i < j, in np.triu_indices(n, 1)'s order."""
+    index: IntArray = i * (2 * n - i - 1) // 2 + (j - i - 1)
+    return index
 
 
 class L1Term(NamedTuple):

@@ -23,7 +23,13 @@ from atcctl.control.ocp.geometry import (
     tangent,
     unit_vectors,
 )
-from atcctl.control.ocp.problem import MIN_TERMINAL_DISTANCE, Ocp, input_changes, l1_terms
+from atcctl.control.ocp.problem import (
+    MIN_TERMINAL_DISTANCE,
+    Ocp,
+    input_changes,
+    l1_terms,
+    pair_index,
+)
 from atcctl.control.ocp.scales import LENGTH_SCALE, SPEED_SCALE, STATE_SCALE, Array, IntArray
 from atcctl.control.ocp.sparsity import (
     Inequalities,
@@ -159,25 +165,30 @@ class QpBuilder:
     def _separation_rows(self, ineq: Inequalities, states: Array) -> None:
         """n·(p_i − p_j) ≥ δ at the samples, tangent across the relative track (head-on pairs
         exactly on one line: aircraft i passes on the right of its relative motion)."""
-        ocp, rows, lay = self.ocp, self.rows, self.layout
+        rows, lay = self.rows, self.layout
         if not rows.s_i.size:
             return
-        assert ocp.separation_m is not None
         si = states[rows.s_i, rows.s_step]
         sj = states[rows.s_j, rows.s_step]
-        nrm, lhs = tangent(
-            si[:, :2] - sj[:, :2],
-            relative_track(si[:, 3], sj[:, 3]),
-            np.full(rows.s_i.size, ocp.separation_m),
-        )
+        radius = self._row_minima(np.arange(rows.s_i.size))
+        nrm, lhs = tangent(si[:, :2] - sj[:, :2], relative_track(si[:, 3], sj[:, 3]), radius)
         r = ineq.block(rows.s_i.size, True)
         cols_i = lay.dx[rows.s_i, rows.s_step - 1, :2]
         cols_j = lay.dx[rows.s_j, rows.s_step - 1, :2]
         ineq.g.add(r[:, None], cols_i, -nrm)
         ineq.g.add(r[:, None], cols_j, nrm)
-        ineq.rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
-        radius = np.full(rows.s_i.size, ocp.separation_m)
+        ineq.rhs.append((lhs - radius) / LENGTH_SCALE)
         self.circle_rows.append(_CircleRows.of(r, nrm, lhs, radius, cols_i, cols_j))
+
+    def _row_minima(self, k: IntArray) -> Array:
+        """The separation that pair rows k keep (Ocp.pair_minima)."""
+        ocp, rows = self.ocp, self.rows
+        assert ocp.separation_m is not None
+        if ocp.pair_minimum_m is None:
+            return np.full(k.size, ocp.separation_m)
+        pair = pair_index(ocp.n_aircraft, rows.s_i[k], rows.s_j[k])
+        minima: Array = ocp.pair_minimum_m[pair, rows.s_step[k] - 1]
+        return minima
 
     def _closest_approach_rows(self, ineq: Inequalities, inputs: Array, states: Array) -> None:
         """The separation again, at each pair's closest approach within the interval before the
@@ -185,7 +196,6 @@ class QpBuilder:
         ocp, k = self.ocp, self.cpa
         if not k.size:
             return
-        assert ocp.separation_m is not None
         h = ocp.period_s
         i, j, interval = self.rows.s_i[k], self.rows.s_j[k], self.rows.s_step[k] - 1
         t_star, _ = closest_approach(
@@ -207,11 +217,12 @@ class QpBuilder:
         )
         hi = heading_at(states[i, interval], inputs[i, interval], t_star, ocp.method)
         hj = heading_at(states[j, interval], inputs[j, interval], t_star, ocp.method)
-        nrm, lhs = tangent(pi - pj, relative_track(hi, hj), np.full(k.size, ocp.separation_m))
+        radius = self._row_minima(k)
+        nrm, lhs = tangent(pi - pj, relative_track(hi, hj), radius)
         r = ineq.block(k.size, True)
         self._add_position_rows(ineq.g, r, i, interval, -nrm, jxi, jui)
         self._add_position_rows(ineq.g, r, j, interval, nrm, jxj, juj)
-        ineq.rhs.append((lhs - ocp.separation_m) / LENGTH_SCALE)
+        ineq.rhs.append((lhs - radius) / LENGTH_SCALE)
 
     def _add_position_rows(
         self,
