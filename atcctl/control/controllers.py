@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND
-from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
+from atcctl.control.ocp import IntArray, Ocp, chord_minima, terminal_steps_for
 from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import (
     FEASIBLE_M,
@@ -29,6 +29,7 @@ from atcctl.control.sqp import (
     SqpResult,
     SqpStatus,
     give_way_start,
+    initial_guess,
     shift,
     solve,
 )
@@ -51,6 +52,9 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether the solve failed
+# solves of one problem at most, when each plan's own chords need larger pair minima
+# (LayerSolver._solve_between)
+BETWEEN_ROUNDS = 3
 
 
 class PlantView(Protocol):
@@ -168,6 +172,10 @@ class LayerSolver:
     # the minimum its separation keeps; None: the layer's own (Layer.sample_minimum_m). A
     # bi-level controller's global layer gets BiLevel.global_minimum_m.
     minimum_m: float | None = None
+    # with it, each solve keeps this between the samples instead: per pair and sample, the
+    # minimum its start plan's chords need (ocp.chord_minima), at most minimum_m, fixed for the
+    # solve. A bi-level controller's global layer gets BiLevel.between_samples_m.
+    between_m: float | None = None
 
     def __post_init__(self) -> None:
         self.centers, self.radii = forbidden_areas(self.scenario)
@@ -242,8 +250,42 @@ class LayerSolver:
         than one."""
         guess, lam = self._warm(group, t_ms)
         clusters = None if self.pool.serial else self.pool.solve_clusters
-        result = solve(ocp, self._start(ocp, guess), self.options, lam, clusters)
+        start = self._start(ocp, guess)
+        if self.between_m is not None and ocp.separation_m is not None:
+            ocp, result = self._solve_between(ocp, start, lam, self.between_m)
+        else:
+            result = solve(ocp, start, self.options, lam, clusters)
         return self.settle(t_ms, group, ocp, guess, result)
+
+    def _solve_between(
+        self, ocp: Ocp, start: Array | None, lam: Array | None, between_m: float
+    ) -> tuple[Ocp, SqpResult]:
+        """A solve that keeps ``between_m`` between its samples: each pair's minimum at each
+        sample from the chords of the start plan's relative motion (ocp.chord_minima; straight
+        flight without a start), fixed for the solve so that the SQP's rows do not move between
+        its iterations. A plan whose own chords need more where it is nearer than that (it
+        turned a pair into a steeper crossing: phase III, 20 aircraft seed 7, 12 of 51 global
+        plans came within 1.7 km of D_d between their samples) is solved again from itself
+        with the larger minima, at most BETWEEN_ROUNDS times; the minima only grow, to
+        ``separation_m`` at most. The problem posed last and its result, with every round's
+        time and iterations."""
+        assert ocp.separation_m is not None
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        plan = ocp.rollout(ocp.clip(start) if start is not None else initial_guess(ocp))
+        minima = chord_minima(plan, between_m, ocp.separation_m)
+        tried: list[SqpResult] = []
+        while True:
+            posed = replace(ocp, pair_minimum_m=minima)
+            result = solve(posed, start, self.options, lam, clusters)
+            tried.append(result)
+            if result.status is SqpStatus.FAILED or len(tried) == BETWEEN_ROUNDS:
+                break
+            needed = np.maximum(minima, chord_minima(result.states, between_m, ocp.separation_m))
+            short = needed - posed.pair_distances(result.states) > FEASIBLE_M
+            if not np.any(short & (needed > minima)):
+                break
+            minima, start, lam = needed, result.inputs, result.costates
+        return posed, _summed(result, tried)
 
     def solve_from(self, ocp: Ocp, start: SqpResult) -> SqpResult:
         """A solve of ``ocp`` started from a result's plan and costates (no tie-break: the
@@ -256,9 +298,10 @@ class LayerSolver:
     ) -> list[Solved]:
         """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on the pool's
         processes when it has more than one and there is more than one group (one group: its
-        conflict clusters are). The warm starts are taken and kept here, so the results do not
-        depend on which process solved what."""
-        if self.pool.serial or len(groups) < 2:
+        conflict clusters are; with :attr:`between_m`, a layer with separation, one group). The
+        warm starts are taken and kept here, so the results do not depend on which process
+        solved what."""
+        if self.pool.serial or len(groups) < 2 or self.between_m is not None:
             return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
         starts = [self._warm(g, t_ms) for g in groups]
         jobs = [
@@ -365,6 +408,7 @@ class BiLevelController:
             self.scenario,
             pool=self.pool,
             minimum_m=self.spec.global_minimum_m(self.scenario.settings.separation_m),
+            between_m=self.spec.between_samples_m(self.scenario.settings.separation_m),
         )
         self.local_solver = LayerSolver(self.spec.local_layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
@@ -513,16 +557,9 @@ class BiLevelController:
         if len(tried) == 1:
             return first
         total = replace(
-            best,
+            _summed(best, tried),
             violation=ocp.violation(best.states),  # the dropped circles count
             elastic=True,
-            iterations=sum(t.iterations for t in tried),
-            total_time=sum(t.total_time for t in tried),
-            build_time=sum(t.build_time for t in tried),
-            solve_time=sum(t.solve_time for t in tried),
-            total_cpu_time=sum(t.total_cpu_time for t in tried),
-            build_cpu_time=sum(t.build_cpu_time for t in tried),
-            solve_cpu_time=sum(t.solve_cpu_time for t in tried),
         )
         return self.local_solver.settle(t_ms, group, ocp, None, total)
 
@@ -572,6 +609,20 @@ class BiLevelController:
             np.array(centers).reshape(-1, 2),
             np.full(len(rows), sp.radius_m),
         )
+
+
+def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
+    """``result`` with the time and the iterations of all ``parts`` (the solves it took)."""
+    return replace(
+        result,
+        iterations=sum(p.iterations for p in parts),
+        total_time=sum(p.total_time for p in parts),
+        build_time=sum(p.build_time for p in parts),
+        solve_time=sum(p.solve_time for p in parts),
+        total_cpu_time=sum(p.total_cpu_time for p in parts),
+        build_cpu_time=sum(p.build_cpu_time for p in parts),
+        solve_cpu_time=sum(p.solve_cpu_time for p in parts),
+    )
 
 
 def _separation_violation(ocp: Ocp, result: SqpResult) -> float:

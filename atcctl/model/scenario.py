@@ -290,8 +290,9 @@ class BiLevel:
 
     def global_minimum_m(self, delta_m: float) -> float:
         """The separation the global layer keeps at its samples. With `separation on` there and
-        separation on the local level too, eq. 34's form for the local layer's minimum D_d:
-        √(D_d² + (v_max·c_r)²), so that the global plan, flown as planned, keeps D_d between
+        separation on the local level too, at most eq. 34's form for the local layer's minimum
+        D_d, √(D_d² + (v_max·c_r)²) (each pair what its relative motion needs:
+        :meth:`between_samples_m`), so that the global plan, flown as planned, keeps D_d between
         its samples too, and the local layer can always follow its setpoints (with δ alone,
         the global plan dipped to √(δ² − (v·c_r)²) between its samples, 7.05 km at 30 s, and
         the local layer, 2 km from its setpoints, could not turn out of the way: infeasible,
@@ -299,9 +300,19 @@ class BiLevel:
         layer's own (Layer.sample_minimum_m): its minimum, `separation samples`, closest
         approach rows, or a decentralised local layer (separation off, W231's case)."""
         g = self.global_layer
-        if not self.separation_on_both:
+        between = self.between_samples_m(delta_m)
+        if between is None:
             return g.sample_minimum_m(delta_m)
-        return math.hypot(self.local_layer.sample_minimum_m(delta_m), g.speed.high * g.period_s)
+        return math.hypot(between, g.speed.high * g.period_s)
+
+    def between_samples_m(self, delta_m: float) -> float | None:
+        """What the global layer keeps between its samples with separation on at both levels:
+        the local layer's minimum D_d. Each global solve keeps, per pair and sample, the
+        minimum its start plan's relative motion needs for that, at most global_minimum_m
+        (ocp.geometry.chord_minima: a pair closing slowly needs little more than D_d, where
+        the fixed head-on margin widened the circle problems' closest approach to 1.13 δ).
+        None otherwise: the global layer keeps its own minimum at every pair."""
+        return self.local_layer.sample_minimum_m(delta_m) if self.separation_on_both else None
 
     @property
     def separation_on_both(self) -> bool:

@@ -3,14 +3,16 @@ eqs. 24–26 give, `target next`, `feedback on|off`, decentralized local solves.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from atcctl.control import controllers
+from atcctl.control import controllers, sqp
 from atcctl.control.ocp import Ocp
 from atcctl.control.sqp import SqpResult
 from atcctl.model import dynamics
@@ -252,3 +254,56 @@ def test_a_layers_own_separation_minimum_reaches_its_solves(
     globals_ = [s for s in solves if s.role is Role.GLOBAL]
     assert len(globals_) == 3 and all(s.ocp.separation_m == 20_000.0 for s in globals_)
     assert all(s.ocp.separation_m is None for s in solves if s.role is Role.LOCAL)
+
+
+CROSSING = """
+scenario "crossing" { duration 4 min  step 5 s }
+aircraft AC1 { position (-40, 0) km  heading 90 deg  speed 200 m/s  destination (60, 0) km }
+aircraft AC2 { position (0, -40) km  heading 0 deg  speed 200 m/s  destination (0, 60) km }
+layer rough {
+    period 30 s;  horizon 8;  model exact
+    speed 200 m/s;  accel 0 m/s2;  turn ±0.5 deg/s
+    weights { destination 1e-4 }
+    separation on
+}
+layer fine extends rough { period 10 s;  horizon 6 }
+controller blc {
+    global rough  local fine
+    setpoints { count 2  every 30 s  radius 2 km }
+}
+"""
+
+
+def test_separation_on_both_levels_keeps_the_local_minimum_between_global_samples(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A right-angle crossing: each global solve keeps, per pair and sample, the minimum the
+    chords of its plan's relative motion need to hold the local layer's D_d between the
+    samples (LayerSolver._solve_between), less than the head-on bound √(D_d² + (v·c_r)²) that
+    BiLevel.global_minimum_m is, and its plans keep D_d between their samples."""
+    scenario = compile_scenario(CROSSING)
+    spec = scenario.controller("blc")
+    assert isinstance(spec, BiLevel)
+    delta = scenario.settings.separation_m
+    between, upper = spec.between_samples_m(delta), spec.global_minimum_m(delta)
+    assert between is not None and between < upper
+    posed: list[tuple[Ocp, SqpResult]] = []
+
+    def spy(ocp: Ocp, *args: Any) -> SqpResult:
+        result = sqp.solve(ocp, *args)
+        if ocp.period_s == 30.0:
+            posed.append((ocp, result))
+        return result
+
+    monkeypatch.setattr(controllers, "solve", spy)
+    closest = run(scenario, spec).metrics.min_separation_m
+    assert closest is not None and closest >= delta - 1e-3
+    assert posed
+    for ocp, solved in posed:
+        minima = ocp.pair_minimum_m
+        assert ocp.separation_m == upper and minima is not None
+        assert np.all(minima >= between - 1e-6) and np.all(minima <= upper)
+        own = dataclasses.replace(ocp, pair_minimum_m=None, separation_m=between)
+        arcs = dataclasses.replace(own, closest_approach=True).pair_distances(solved.states)
+        assert arcs.min() >= between - 100.0
+    assert min(float(ocp.pair_minimum_m.min()) for ocp, _ in posed) < upper - 500.0  # type: ignore[union-attr]
