@@ -14,20 +14,22 @@ starts stay here, so the results are the same either way.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND
-from atcctl.control.ocp import IntArray, Ocp, terminal_steps_for
+from atcctl.control.ocp import IntArray, Ocp, chord_minima, terminal_steps_for
 from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import (
+    FEASIBLE_M,
     SqpOptions,
     SqpResult,
     SqpStatus,
     give_way_start,
+    initial_guess,
     shift,
     solve,
 )
@@ -50,6 +52,9 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 Solved = tuple[SqpResult, Array, bool]  # the result, the plan to use, whether the solve failed
+# solves of one problem at most, when each plan's own chords need larger pair minima
+# (LayerSolver._solve_between)
+BETWEEN_ROUNDS = 3
 
 
 class PlantView(Protocol):
@@ -164,10 +169,19 @@ class LayerSolver:
     scenario: Scenario
     memory: dict[int, _Memory] = field(default_factory=dict)
     pool: SolvePool = field(default_factory=SolvePool)
+    # the minimum its separation keeps; None: the layer's own (Layer.sample_minimum_m). A
+    # bi-level controller's global layer gets BiLevel.global_minimum_m.
+    minimum_m: float | None = None
+    # with it, each solve keeps this between the samples instead: per pair and sample, the
+    # minimum its start plan's chords need (ocp.chord_minima), at most minimum_m, fixed for the
+    # solve. A bi-level controller's global layer gets BiLevel.between_samples_m.
+    between_m: float | None = None
 
     def __post_init__(self) -> None:
         self.centers, self.radii = forbidden_areas(self.scenario)
         self.options = _options(self.layer)
+        if self.minimum_m is None:
+            self.minimum_m = self.layer.sample_minimum_m(self.scenario.settings.separation_m)
 
     def ocp(
         self,
@@ -205,9 +219,7 @@ class LayerSolver:
             u_prev=u_prev,
             centers=self.centers,
             radii=self.radii,
-            separation_m=layer.sample_minimum_m(self.scenario.settings.separation_m)
-            if layer.separation and n > 1
-            else None,
+            separation_m=self.minimum_m if layer.separation and n > 1 else None,
             closest_approach=layer.closest_approach,
             **extra,  # type: ignore[arg-type]
         )
@@ -238,17 +250,58 @@ class LayerSolver:
         than one."""
         guess, lam = self._warm(group, t_ms)
         clusters = None if self.pool.serial else self.pool.solve_clusters
-        result = solve(ocp, self._start(ocp, guess), self.options, lam, clusters)
-        return self._settle(t_ms, group, ocp, guess, result)
+        start = self._start(ocp, guess)
+        if self.between_m is not None and ocp.separation_m is not None:
+            ocp, result = self._solve_between(ocp, start, lam, self.between_m)
+        else:
+            result = solve(ocp, start, self.options, lam, clusters)
+        return self.settle(t_ms, group, ocp, guess, result)
+
+    def _solve_between(
+        self, ocp: Ocp, start: Array | None, lam: Array | None, between_m: float
+    ) -> tuple[Ocp, SqpResult]:
+        """A solve that keeps ``between_m`` between its samples: each pair's minimum at each
+        sample from the chords of the start plan's relative motion (ocp.chord_minima; straight
+        flight without a start), fixed for the solve so that the SQP's rows do not move between
+        its iterations. A plan whose own chords need more where it is nearer than that (it
+        turned a pair into a steeper crossing: phase III, 20 aircraft seed 7, 12 of 51 global
+        plans came within 1.7 km of D_d between their samples) is solved again from itself
+        with the larger minima, at most BETWEEN_ROUNDS times; the minima only grow, to
+        ``separation_m`` at most. The problem posed last and its result, with every round's
+        time and iterations."""
+        assert ocp.separation_m is not None
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        plan = ocp.rollout(ocp.clip(start) if start is not None else initial_guess(ocp))
+        minima = chord_minima(plan, between_m, ocp.separation_m)
+        tried: list[SqpResult] = []
+        while True:
+            posed = replace(ocp, pair_minimum_m=minima)
+            result = solve(posed, start, self.options, lam, clusters)
+            tried.append(result)
+            if result.status is SqpStatus.FAILED or len(tried) == BETWEEN_ROUNDS:
+                break
+            needed = np.maximum(minima, chord_minima(result.states, between_m, ocp.separation_m))
+            short = needed - posed.pair_distances(result.states) > FEASIBLE_M
+            if not np.any(short & (needed > minima)):
+                break
+            minima, start, lam = needed, result.inputs, result.costates
+        return posed, _summed(result, tried)
+
+    def solve_from(self, ocp: Ocp, start: SqpResult) -> SqpResult:
+        """A solve of ``ocp`` started from a result's plan and costates (no tie-break: the
+        plan has chosen its sides), not remembered: :meth:`settle` keeps the one used."""
+        clusters = None if self.pool.serial else self.pool.solve_clusters
+        return solve(ocp, start.inputs, self.options, start.costates, clusters)
 
     def solve_groups(
         self, t_ms: int, groups: Sequence[Sequence[int]], ocps: Sequence[Ocp]
     ) -> list[Solved]:
         """:meth:`solve` for each of ``groups`` (disjoint: no aircraft in two), on the pool's
         processes when it has more than one and there is more than one group (one group: its
-        conflict clusters are). The warm starts are taken and kept here, so the results do not
-        depend on which process solved what."""
-        if self.pool.serial or len(groups) < 2:
+        conflict clusters are; with :attr:`between_m`, a layer with separation, one group). The
+        warm starts are taken and kept here, so the results do not depend on which process
+        solved what."""
+        if self.pool.serial or len(groups) < 2 or self.between_m is not None:
             return [self.solve(t_ms, g, ocp) for g, ocp in zip(groups, ocps, strict=True)]
         starts = [self._warm(g, t_ms) for g in groups]
         jobs = [
@@ -257,11 +310,11 @@ class LayerSolver:
         ]
         results = self.pool.solve_all(jobs, self.options)
         return [
-            self._settle(t_ms, g, ocp, guess, result)
+            self.settle(t_ms, g, ocp, guess, result)
             for g, ocp, (guess, _), result in zip(groups, ocps, starts, results, strict=True)
         ]
 
-    def _settle(
+    def settle(
         self, t_ms: int, group: Sequence[int], ocp: Ocp, guess: Array | None, result: SqpResult
     ) -> Solved:
         """A solve's outcome: its plan remembered as the next warm start, or the fallback."""
@@ -350,7 +403,13 @@ class BiLevelController:
     pool: SolvePool = field(default_factory=SolvePool)  # for the independent solves
 
     def __post_init__(self) -> None:
-        self.global_solver = LayerSolver(self.spec.global_layer, self.scenario, pool=self.pool)
+        self.global_solver = LayerSolver(
+            self.spec.global_layer,
+            self.scenario,
+            pool=self.pool,
+            minimum_m=self.spec.global_minimum_m(self.scenario.settings.separation_m),
+            between_m=self.spec.between_samples_m(self.scenario.settings.separation_m),
+        )
         self.local_solver = LayerSolver(self.spec.local_layer, self.scenario, pool=self.pool)
         self.destinations = destinations(self.scenario)
 
@@ -364,11 +423,19 @@ class BiLevelController:
 
     def _global_start(self, t_ms: int, i: int, plant: PlantView) -> Array:
         """Feedback on: the measured state. Off: the global layer's own prediction for now
-        (its plan's first step), when it has one for this instant."""
+        (its plan's first step), when it has one for this instant and the aircraft is within
+        the setpoint radius of it; else the measured state. Farther, the local layer did not
+        keep the aircraft in its circle, and a prediction it is not at is no start: at a fixed
+        speed the lag behind it never closes, every later setpoint is out of reach, and the
+        global plan keeps apart where the aircraft are not (phase III: up to 14 km). Only with
+        separation on at both levels (BiLevel.separation_on_both); else the prediction."""
         predicted = self.predicted.get(i)
+        measured = np.asarray(plant.states[i], dtype=float)
         if not self.spec.setpoints.feedback and predicted is not None and predicted[0] == t_ms:
-            return predicted[1]
-        return np.asarray(plant.states[i], dtype=float)
+            drift = float(np.linalg.norm(measured[:2] - predicted[1][:2]))
+            if drift <= self.spec.setpoints.radius_m or not self.spec.separation_on_both:
+                return predicted[1]
+        return measured
 
     def on_global(self, t_ms: int, plant: PlantView) -> list[Record]:
         group = [int(i) for i in plant.active_indices()]
@@ -445,7 +512,56 @@ class BiLevelController:
                     self._constraints(t_ms, group),
                 )
             )
-        return _solve_groups(self.local_solver, t_ms, groups, ocps)
+        if not self.spec.separation_on_both:
+            return _solve_groups(self.local_solver, t_ms, groups, ocps)
+        (group,), (ocp,) = groups, ocps
+        outcome = self._separation_first(
+            t_ms, group, ocp, self.local_solver.solve(t_ms, group, ocp)
+        )
+        return _group_records(self.local_solver, t_ms, group, ocp, outcome)
+
+    def _separation_first(self, t_ms: int, group: Sequence[int], ocp: Ocp, first: Solved) -> Solved:
+        """Separation before the setpoints: when the local plan breaks a pair's separation, the
+        aircraft of the broken pairs are solved again without their setpoint circles, from that
+        plan, while that lowers the worst separation violation (elastic mode prices every row
+        alike, and traded the separation for the circles). Those aircraft leave their circles;
+        the next global solve starts them from where they are (:meth:`_global_start`)."""
+        best, _, failed = first
+        tried = [best]
+        dropped = np.zeros(ocp.n_aircraft, dtype=bool)
+        has_circles = np.isin(np.arange(ocp.n_aircraft), ocp.sp_aircraft)
+        i, j = np.triu_indices(ocp.n_aircraft, 1)
+        while not failed:
+            terms = ocp.violation_terms(best.states)
+            broken = terms.get("separation", np.zeros((0, 0))).max(axis=1, initial=0.0) > FEASIBLE_M
+            involved = np.zeros_like(dropped)
+            involved[i[broken]] = involved[j[broken]] = True
+            if not (involved & ~dropped & has_circles).any():
+                break
+            dropped |= involved
+            keep = ~dropped[ocp.sp_aircraft]
+            relaxed = replace(
+                ocp,
+                sp_aircraft=ocp.sp_aircraft[keep],
+                sp_step=ocp.sp_step[keep],
+                sp_center=ocp.sp_center[keep],
+                sp_radius=ocp.sp_radius[keep],
+            )
+            trial = self.local_solver.solve_from(relaxed, best)
+            tried.append(trial)
+            if not trial.ok or _separation_violation(ocp, trial) >= _separation_violation(
+                ocp, best
+            ):
+                break
+            best = trial
+        if len(tried) == 1:
+            return first
+        total = replace(
+            _summed(best, tried),
+            violation=ocp.violation(best.states),  # the dropped circles count
+            elastic=True,
+        )
+        return self.local_solver.settle(t_ms, group, ocp, None, total)
 
     def _targets(self, t_ms: int, group: Sequence[int], x0: Array) -> Array:
         """`target final`: the destination; `target next`: setpoint count+1 (the thesis's
@@ -493,6 +609,26 @@ class BiLevelController:
             np.array(centers).reshape(-1, 2),
             np.full(len(rows), sp.radius_m),
         )
+
+
+def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
+    """``result`` with the time and the iterations of all ``parts`` (the solves it took)."""
+    return replace(
+        result,
+        iterations=sum(p.iterations for p in parts),
+        total_time=sum(p.total_time for p in parts),
+        build_time=sum(p.build_time for p in parts),
+        solve_time=sum(p.solve_time for p in parts),
+        total_cpu_time=sum(p.total_cpu_time for p in parts),
+        build_cpu_time=sum(p.build_cpu_time for p in parts),
+        solve_cpu_time=sum(p.solve_cpu_time for p in parts),
+    )
+
+
+def _separation_violation(ocp: Ocp, result: SqpResult) -> float:
+    """The worst separation violation of a result's plan (m)."""
+    sep = ocp.violation_terms(result.states).get("separation")
+    return float(sep.max()) if sep is not None and sep.size else 0.0
 
 
 def build_controller(
