@@ -32,6 +32,7 @@ from atcctl.control.sqp import (
     initial_guess,
     shift,
     solve,
+    summed,
 )
 from atcctl.model import dynamics
 from atcctl.model.arrays import destinations, forbidden_areas
@@ -285,7 +286,8 @@ class LayerSolver:
             if not np.any(short & (needed > minima)):
                 break
             minima, start, lam = needed, result.inputs, result.costates
-        return posed, _summed(result, tried)
+        # the time and iterations of every round; elastic as the last round was
+        return posed, replace(summed(result, tried), elastic=result.elastic)
 
     def solve_from(self, ocp: Ocp, start: SqpResult) -> SqpResult:
         """A solve of ``ocp`` started from a result's plan and costates (no tie-break: the
@@ -557,7 +559,7 @@ class BiLevelController:
         if len(tried) == 1:
             return first
         total = replace(
-            _summed(best, tried),
+            summed(best, tried),
             violation=ocp.violation(best.states),  # the dropped circles count
             elastic=True,
         )
@@ -609,20 +611,6 @@ class BiLevelController:
             np.array(centers).reshape(-1, 2),
             np.full(len(rows), sp.radius_m),
         )
-
-
-def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
-    """``result`` with the time and the iterations of all ``parts`` (the solves it took)."""
-    return replace(
-        result,
-        iterations=sum(p.iterations for p in parts),
-        total_time=sum(p.total_time for p in parts),
-        build_time=sum(p.build_time for p in parts),
-        solve_time=sum(p.solve_time for p in parts),
-        total_cpu_time=sum(p.total_cpu_time for p in parts),
-        build_cpu_time=sum(p.build_cpu_time for p in parts),
-        solve_cpu_time=sum(p.solve_cpu_time for p in parts),
-    )
 
 
 def _separation_violation(ocp: Ocp, result: SqpResult) -> float:

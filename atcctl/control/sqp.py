@@ -228,7 +228,7 @@ def _merged(
     for group, r in results:
         inputs[group], states[group], costates[group] = r.inputs, r.states, r.costates
     status = min((r.status for _, r in results), key=_WORST_FIRST.index)
-    return _summed(
+    return summed(
         SqpResult(
             status=status,
             inputs=inputs,
@@ -291,11 +291,12 @@ def solve_cluster(
             best = trial
         if best.violation <= FEASIBLE_M:
             break
-    return replace(_summed(best, tried), elastic=True)
+    return replace(summed(best, tried), elastic=True)
 
 
-def _summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
-    """``result`` with the time and the QPs of all ``parts`` (the solves it was chosen from)."""
+def summed(result: SqpResult, parts: Sequence[SqpResult]) -> SqpResult:
+    """``result`` with the time and the QPs of all ``parts`` (the solves it was chosen from),
+    elastic if any of them was."""
     return replace(
         result,
         total_time=sum(p.total_time for p in parts),
@@ -336,7 +337,7 @@ def _solve_screened(
         start, costates = result.inputs, result.costates
     if len(parts) == 1:
         return result
-    return _summed(result, parts)
+    return summed(result, parts)
 
 
 def _unscreened_conflicts(ocp: Ocp, near: Sequence[Array], states: Array) -> bool:
