@@ -320,9 +320,11 @@ def _name(args: list[_Arg], k: int, what: str, head: _Arg) -> _Arg:
     return arg
 
 
-def _number(arg: _Arg, what: str) -> float:
+def _number(arg: _Arg, what: str, text: str | None = None) -> float:
+    """``text`` (default: the argument's own) as a finite number, else why ``arg`` is not
+    ``what``."""
     try:
-        value = float(arg.text)
+        value = float(arg.text if text is None else text)
     except ValueError:
         raise _Bad(f"'{arg.text}' is not {what}", arg) from None
     if not math.isfinite(value):
@@ -356,13 +358,7 @@ def _degrees(arg: _Arg, text: str, what: str) -> float:
                 raise _Bad(f"'{arg.text}' is not a {what}", arg) from None
             div *= 60
         return -value if negative else value
-    try:
-        value = float(text)
-    except ValueError:
-        raise _Bad(f"'{arg.text}' is not a {what}", arg) from None
-    if not math.isfinite(value):
-        raise _Bad(f"'{arg.text}' is not a {what}", arg)
-    return value
+    return _number(arg, f"a {what}", text)
 
 
 def _lat(arg: _Arg) -> float:
