@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
 from rich.measure import Measurement
@@ -104,26 +105,18 @@ def _built_in(doc: ResultDocument) -> bool:
     return doc.derived and doc.controller in BUILT_IN
 
 
+@dataclass(frozen=True)
 class Fitted:
     """A table drawn whole where it fits the width, else as tables of its columns in
-    ``groups`` (each with the first column again): a table squeezed below its width cuts its
-    numbers ("29…"), as an 80-column terminal did to the compute table's 13 columns."""
+    ``groups`` (each with the first ``left`` columns, left-justified, again): a table squeezed
+    below its width cuts its numbers ("29…"), as an 80-column terminal did to the compute
+    table's 13 columns."""
 
-    def __init__(
-        self,
-        title: str,
-        columns: Sequence[str],
-        rows: Sequence[Sequence[str]],
-        groups: Sequence[Sequence[int]],
-        left: int = 1,
-    ) -> None:
-        self.title, self.columns, self.rows, self.groups, self.left = (
-            title,
-            columns,
-            rows,
-            groups,
-            left,
-        )
+    title: str
+    columns: Sequence[str]
+    rows: Sequence[Sequence[str]]
+    groups: Sequence[Sequence[int]]
+    left: int = 1
 
     def table(self, picked: Sequence[int], title: str | None) -> Table:
         table = Table(title=title, title_justify="left")
