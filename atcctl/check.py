@@ -10,7 +10,7 @@ from atcctl.diagnostics import CodeInfo, Diagnostic, capped, sort_key
 from atcctl.io.scn_codes import SCN_CODES
 from atcctl.lang.codes import LANG_CODES
 from atcctl.lang.compile import Override, compile_source
-from atcctl.lang.source import MAX_SOURCE_BYTES, decode_source, read_source
+from atcctl.lang.source import decode_source, read_source
 from atcctl.lint import RULE_INFOS, lint_scenario
 from atcctl.model.scenario import Scenario
 
@@ -57,9 +57,9 @@ STDIN_NAME = "<stdin>"  # the path that diagnostics give a scenario read from st
 
 
 def check_stream(data: bytes) -> FileReport:
-    """The report of a scenario given as bytes (standard input: ``atcctl lint -``); only the
-    first MAX_SOURCE_BYTES + 1 are looked at."""
-    source, problems = decode_source(data[: MAX_SOURCE_BYTES + 1], STDIN_NAME)
+    """The report of a scenario given as bytes (standard input: ``atcctl lint -``, which
+    reads at most MAX_SOURCE_BYTES + 1 of them: more is too large, E011, however much)."""
+    source, problems = decode_source(data, STDIN_NAME)
     if source is None:
         return FileReport(STDIN_NAME, "", tuple(problems), None)
     return check_source(source, STDIN_NAME)
