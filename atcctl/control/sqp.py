@@ -598,11 +598,11 @@ def _solve_once(
                     status = SqpStatus.STALLED
                     break
                 relaxed_kkt = 0.5 * kkt  # relax again only closer
-                back = search(*skipped, 0.5, stop_at_full=False)
-                if not back[4]:
+                _, back, back_states, _, passed = search(*skipped, 0.5, stop_at_full=False)
+                if not passed:
                     status = SqpStatus.STALLED
                     break
-                inputs, states = back[1], back[2]
+                inputs, states = back, back_states
                 stagnated, last, local_phase = False, None, False
                 continue
             else:
