@@ -180,7 +180,8 @@ def _entry_times(spec: Traffic, rng: np.random.Generator) -> Array:
 
 def _on_boundary(spec: Traffic, centre: Array, bearing: Array) -> Array:
     """Points of the sector's boundary at these bearings (clockwise from north), (B, 2)."""
-    return centre + spec.radius_m * np.stack([np.sin(bearing), np.cos(bearing)], axis=1)
+    points: Array = centre + spec.radius_m * np.stack([np.sin(bearing), np.cos(bearing)], axis=1)
+    return points
 
 
 def _candidates(

@@ -26,7 +26,8 @@ MEETING = ("duration    12 min", "duration    8 min")
 def at(a: Aircraft, t: float) -> np.ndarray:
     """The unresolved straight flight at ``t`` s."""
     u = np.array([math.sin(a.heading_rad), math.cos(a.heading_rad)])
-    return np.array([a.position.x, a.position.y]) + a.speed_mps * u * t
+    p: np.ndarray = np.array([a.position.x, a.position.y]) + a.speed_mps * u * t
+    return p
 
 
 @pytest.fixture(scope="module")

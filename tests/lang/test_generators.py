@@ -45,12 +45,14 @@ def errors(text: str, overrides: Sequence[Override] = ()) -> list[Diagnostic]:
 
 
 def velocity(a: Aircraft) -> np.ndarray:
-    return a.speed_mps * np.array([math.sin(a.heading_rad), math.cos(a.heading_rad)])
+    v: np.ndarray = a.speed_mps * np.array([math.sin(a.heading_rad), math.cos(a.heading_rad)])
+    return v
 
 
 def position(a: Aircraft, t: float) -> np.ndarray:
     """Where the unresolved straight flight is at ``t`` s."""
-    return np.array([a.position.x, a.position.y]) + velocity(a) * t
+    p: np.ndarray = np.array([a.position.x, a.position.y]) + velocity(a) * t
+    return p
 
 
 def closest_approach(a: Aircraft, b: Aircraft) -> tuple[float, float]:
