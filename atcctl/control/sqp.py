@@ -69,6 +69,14 @@ SCREEN_PASSES = 4  # solves with screened pair rows before one with every row wi
 # line search cuts restores it.
 ALIGNED = 0.95
 MIN_REGULARIZATION = 1e-9
+# RTI (mode rti) keeps its one QP's plan when that QP was a real-time step: its KKT residual at
+# the warm start at most RTI_KKT, the plan violating no constraint by more than RTI_VIOLATION_M.
+# Riding a forbidden area's edge, one QP's plan is a few centimetres inside it (the circle's
+# second-order term: RTI's own error, corrected by the next solve); a new conflict or an area
+# entering the horizon leaves it hundreds of metres inside, far from the solution (KKT residual
+# 5 to 1e5). There the solve goes on as a full one (benchmarks/rti.py).
+RTI_KKT = 1.0
+RTI_VIOLATION_M = 0.1
 CURVED_STEP_RATIO = 10.0  # a curved step this much longer than the last step is not local
 
 
@@ -279,9 +287,15 @@ def solve_cluster(
     """Solve all the aircraft together from ``guess``. When that ends infeasible — the SQP is
     a local method, and a plan through a 2 km gap cannot become a plan around an area by small
     steps — it is tried again from a few deterministic alternatives (each conflicting aircraft
-    turning hard right, then hard left, at first), and the best plan is returned."""
+    turning hard right, then hard left, at first), and the best plan is returned.
+
+    In RTI mode a solve whose one QP was no real-time step (RTI_KKT, RTI_VIOLATION_M) has gone
+    on as a full one (_solve_once), and is restarted like one: one QP from a warm start that
+    a new conflict or an area invalidates is a linearization far from the solution, and its
+    plan is flown (benchmarks/rti.py: with one QP regardless, 10 of 57 closed loops of the
+    examples left 1 % of the full SQP's path, four with a new LoS)."""
     first = _solve_screened(ocp, guess, opts, costates)
-    if first.violation <= FEASIBLE_M or opts.mode is SqpMode.RTI or opts.restarts == 0:
+    if first.violation <= FEASIBLE_M or first.status is SqpStatus.RTI or opts.restarts == 0:
         return first
     best, tried = first, [first]
     for alternative in _alternatives(ocp, first)[: opts.restarts]:
@@ -328,7 +342,7 @@ def _solve_screened(
         result, near = _solve_once(ocp, start, opts, costates, screen)
         parts.append(result)
         if (
-            opts.mode is SqpMode.RTI
+            result.status is SqpStatus.RTI
             or not screen
             or not _unscreened_conflicts(ocp, near, result.states)
         ):
@@ -415,7 +429,11 @@ def _solve_once(
     # the plan saved, the steps left, and (Maratos) the line search skipped: step, merit, slope
     watchdog: tuple[Array, Array, int, tuple[Array, float, float] | None] | None = None
     relaxed_kkt = LOCAL_KKT  # below this KKT residual a rejected full step goes to the watchdog
-    limit = 1 if opts.mode is SqpMode.RTI else opts.max_iterations
+    rti = opts.mode is SqpMode.RTI  # one QP, until that QP's plan is not a real-time step
+
+    def rti_done(plan_states: Array) -> bool:
+        """In RTI mode, whether the solve ends at this plan after one QP: a real-time step."""
+        return kkt <= RTI_KKT and ocp.violation(plan_states) <= RTI_VIOLATION_M
 
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
@@ -487,7 +505,7 @@ def _solve_once(
         last, local_phase = None, False
         return True
 
-    while iterations < limit:
+    while iterations < opts.max_iterations:
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
         curved = local_phase
@@ -608,9 +626,10 @@ def _solve_once(
             else:
                 watchdog = (saved_inputs, saved_states, left - 1, skipped)
         if not accepted:
-            if watchdog is not None or opts.mode is SqpMode.RTI:
-                status = SqpStatus.STALLED
+            if watchdog is not None or (rti and rti_done(states)):
+                status = SqpStatus.STALLED  # (RTI: its feasible warm start)
                 break
+            rti = False
             # Watchdog (Chamberlain et al.): leaving a circle on the far side of its centre
             # first goes deeper, so no step along the QP direction lowers the merit. Take the
             # full step anyway and allow WATCHDOG_STEPS more; without a net decrease by then,
@@ -628,9 +647,11 @@ def _solve_once(
             builder.regularization, previous_du = INPUT_REGULARIZATION, None
         last_step = t * float(np.abs(du).max()) if accepted else last_step
         inputs, states = trial, trial_states
-        if opts.mode is SqpMode.RTI:
-            status = SqpStatus.RTI
-            break
+        if rti:
+            if rti_done(states):
+                status = SqpStatus.RTI
+                break
+            rti = False  # a plan that breaks a constraint or moves far: the full SQP from here
         rescreened(states)  # a pair the plan now brings near gets its rows in the next QPs
         # One more QP at the new plan tells whether it is a solution or the solve is stuck.
         # A tiny decrease is convergence, not a stall, after a full curved step (a Newton step

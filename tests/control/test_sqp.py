@@ -539,12 +539,45 @@ def test_rti_mode_solves_exactly_one_qp_and_improves_the_plan() -> None:
     assert_flyable(ocp, result)
     assert result.objective < straight - 1 * KM  # it accelerated
 
+
+def test_rti_goes_on_as_a_full_solve_where_its_one_qp_was_no_real_time_step() -> None:
     circle = circle_ocp((40 * KM, 1 * KM))
-    one = sqp.solve(circle, options=SqpOptions(mode=SqpMode.RTI))
-    assert one.iterations == 1
-    assert one.ok
+    one_qp = sqp.solve(circle, options=SqpOptions(max_iterations=1, restarts=0))
+    assert one_qp.violation > 100.0  # straight into the circle: one QP is far from enough
+
+    rti = sqp.solve(circle, options=SqpOptions(mode=SqpMode.RTI))
     full = sqp.solve(circle)
-    assert full.iterations > 1  # so "one" really stopped early
+    assert rti.status is SqpStatus.SOLVED
+    assert rti.violation <= sqp.FEASIBLE_M
+    assert rti.iterations > 1  # the one QP, then the full solve from its plan
+    assert rti.objective == pytest.approx(full.objective, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("push_m", "status", "qps"),
+    [
+        (0.0, SqpStatus.RTI, 1),  # the plan flown as predicted
+        (150.0, SqpStatus.RTI, 1),  # 5 m/s of wind over the 30 s period
+        (600.0, SqpStatus.SOLVED, 3),  # 20 m/s: the warm start is far from the solution
+    ],
+)
+def test_rti_from_the_closed_loop_warm_start_keeps_its_one_qp_while_it_is_a_real_time_step(
+    push_m: float, status: SqpStatus, qps: int
+) -> None:
+    """One period after a solve along the circle's edge, the aircraft pushed north by a wind
+    the model does not know: within centimetres of the edge (RTI's own second-order error) the
+    one QP's plan is kept; pushed far, the solve goes on as a full one."""
+    circle = circle_ocp((40 * KM, 1 * KM))
+    full = sqp.solve(circle)
+    x1 = full.states[:, 1].copy()
+    x1[:, 1] += push_m
+    later = dataclasses.replace(circle, x0=x1, u_prev=full.inputs[:, 0])
+
+    rti = sqp.solve(later, sqp.shift(full.inputs), SqpOptions(mode=SqpMode.RTI))
+    assert (rti.status, rti.iterations) == (status, qps)
+    assert rti.violation <= sqp.RTI_VIOLATION_M
+    if status is SqpStatus.RTI:
+        assert rti.kkt <= sqp.RTI_KKT
 
 
 # --- Ocp validation ---
