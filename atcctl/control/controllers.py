@@ -13,6 +13,7 @@ starts stay here, so the results are the same either way.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND
 from atcctl.control.ocp import IntArray, Ocp, chord_minima, terminal_steps_for
+from atcctl.control.ocp.geometry import go_around
 from atcctl.control.pool import SolveJob, SolvePool
 from atcctl.control.sqp import (
     FEASIBLE_M,
@@ -225,6 +227,16 @@ class LayerSolver:
             **extra,  # type: ignore[arg-type]
         )
 
+    def reachable(self, x0: Array, destinations: Array) -> Array:
+        """The destinations as this layer aims at them: a go-around point straight ahead for
+        an aircraft whose destination lies inside its tightest turn (geometry.go_around; the
+        turn at the layer's lowest speed and smaller turn-rate bound)."""
+        layer = self.layer
+        rate = min(layer.turn.high, -layer.turn.low)
+        radius = max(layer.speed.low, 0.0) / rate if rate > 0 else math.inf
+        reach = 2.0 * max(layer.speed.high, 1.0) * layer.lookahead_ms / 1000.0
+        return go_around(x0, destinations, radius, self.scenario.settings.arrival_m, reach)
+
     def _warm(self, group: Sequence[int], t_ms: int) -> tuple[Array | None, Array | None]:
         if not all(i in self.memory for i in group):
             return None, None
@@ -380,7 +392,11 @@ class SingleLevelController:
         idx = [int(i) for i in plant.active_indices()]
         groups = [g for g in ([idx] if self.spec.layer.separation else [[i] for i in idx]) if g]
         ocps = [
-            self.solver.ocp(plant.states[g].copy(), _u_prev(plant, g), self.destinations[g])
+            self.solver.ocp(
+                plant.states[g].copy(),
+                _u_prev(plant, g),
+                self.solver.reachable(plant.states[g], self.destinations[g]),
+            )
             for g in groups
         ]
         return _solve_groups(self.solver, t_ms, groups, ocps)
@@ -445,7 +461,8 @@ class BiLevelController:
             return []
         layer = self.spec.global_layer
         x0 = np.stack([self._global_start(t_ms, i, plant) for i in group])
-        ocp = self.global_solver.ocp(x0, _u_prev(plant, group), self.destinations[group])
+        targets = self.global_solver.reachable(x0, self.destinations[group])
+        ocp = self.global_solver.ocp(x0, _u_prev(plant, group), targets)
         result, plan, failed = self.global_solver.solve(t_ms, group, ocp)
         states = ocp.rollout(plan)
         return [
@@ -571,12 +588,13 @@ class BiLevelController:
         when the destination itself is within the local look-ahead: the global plan's points
         past its own terminal step carry no cost, and aiming at them made aircraft pass their
         destination just outside the arrival radius and fly on."""
-        targets = self.destinations[list(group)].copy()
+        destinations = self.destinations[list(group)]
+        targets = self.local_solver.reachable(x0, destinations).copy()
         if self.spec.setpoints.target is Target.NEXT:
             count = self.spec.setpoints.count
             local = self.spec.local_layer
             reach = np.maximum(local.speed.high, x0[:, 2]) * local.lookahead_ms / 1000.0
-            near = np.linalg.norm(x0[:, :2] - targets, axis=1) <= reach
+            near = np.linalg.norm(x0[:, :2] - destinations, axis=1) <= reach
             for row, i in enumerate(group):
                 if i in self.setpoints and not near[row]:
                     times, positions = self._ahead(i, t_ms, count + 1)

@@ -10,7 +10,7 @@ import pytest
 
 from atcctl.control import sqp
 from atcctl.control.ocp import Ocp, closest_approach
-from atcctl.control.ocp.geometry import give_way
+from atcctl.control.ocp.geometry import give_way, go_around
 from atcctl.model import dynamics
 from atcctl.model.scenario import Discretization
 from tests.control.conftest import make_ocp
@@ -247,3 +247,35 @@ def test_subset_keeps_the_pair_minima_of_the_chosen_aircraft() -> None:
     np.testing.assert_array_equal(ocp.subset(np.array([1, 2])).pair_minimum_m, minima[[2]])
     with pytest.raises(ValueError, match="at most separation_m"):
         dataclasses.replace(ocp, pair_minimum_m=minima + 1_000.0)
+
+
+def test_go_around_replaces_only_a_destination_inside_the_tightest_turn() -> None:
+    """Heading north at the origin, a 20 km turn radius and a 5 km arrival radius: the
+    right-hand circle is centred at (20, 0) km. A destination nearer its centre than 17 km
+    (R less 0.6 of the arrival radius) is replaced by the point 100 km ahead; one the turn
+    passes within 3 km of, or one ahead, or one outside both circles, is kept."""
+    x0 = np.zeros((6, 4))  # heading 0: north
+    km = 1000.0
+    targets = km * np.array(
+        [
+            [6.0, 0.0],  # abeam on the right, 14 km from the centre: inside
+            [-6.0, 2.0],  # abeam on the left, inside the left-hand circle
+            [2.5, 0.0],  # abeam, 17.5 km from the centre: the turn passes within 2.5 km
+            [0.0, 50.0],  # straight ahead
+            [3.0, -60.0],  # far behind: a turn back reaches it
+            [45.0, 0.0],  # outside the right-hand circle
+        ]
+    )
+    out = go_around(x0, targets, 20 * km, 5 * km, 100 * km)
+    np.testing.assert_array_equal(out[:2], [[0.0, 100 * km], [0.0, 100 * km]])
+    np.testing.assert_array_equal(out[2:], targets[2:])
+
+
+def test_go_around_follows_the_heading_and_needs_a_turn_wider_than_the_arrival() -> None:
+    """Heading east (90°), a destination 6 km to the south (on the right) goes around to a
+    point ahead, to the east; a turn radius within the arrival radius reaches everything."""
+    x0 = np.array([[1000.0, 2000.0, 200.0, math.pi / 2]])
+    target = np.array([[1000.0, -4000.0]])
+    out = go_around(x0, target, 20_000.0, 5000.0, 50_000.0)
+    np.testing.assert_allclose(out, [[51_000.0, 2000.0]], atol=1e-9)
+    np.testing.assert_array_equal(go_around(x0, target, 4000.0, 5000.0, 50_000.0), target)

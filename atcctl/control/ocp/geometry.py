@@ -17,6 +17,10 @@ from atcctl.model import dynamics
 from atcctl.model.scenario import Discretization
 
 PATH_GRID = 16  # points per interval searched for the closest point, before refinement
+# A go-around (go_around) lasts until the tightest turn toward the destination passes within
+# this share of the arrival radius less than the radius itself (a 5 km radius: within 3 km):
+# at 0 the turn would pass on the arrival circle, and one a little wider orbits again.
+GO_AROUND_SHARE = 0.4
 
 
 def _path_motion(
@@ -271,6 +275,38 @@ def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
     decided = conflict & tied
     out[decided & j_right_of_i & ~i_right_of_j] = 1.0
     out[decided & i_right_of_j & ~j_right_of_i] = -1.0
+    return out
+
+
+def go_around(
+    x0: Array, targets: Array, turn_radius_m: float, arrival_m: float, reach_m: float
+) -> Array:
+    """The targets (n, 2) with each one that the aircraft cannot reach by turning replaced by a
+    point ``reach_m`` straight ahead: the go-around. A destination inside the circle that the
+    aircraft's tightest turn (``turn_radius_m``) flies on the destination's side, nearer its
+    centre than R − (1 − GO_AROUND_SHARE)·arrival_m, is missed by even that turn by more
+    than that; the terminal cost's nearest point is then on that
+    circle, and the aircraft orbits its destination at full turn rate (phase III, 20 aircraft
+    seed 3: sl-ac 23 km around it, passing 5.83 km from it on every lap for 13 minutes).
+    Flying straight on moves the circle off the destination; once it is out, the turn toward
+    it passes within (1 − GO_AROUND_SHARE)·arrival_m of it. On a tie (a destination straight
+    ahead or behind) the right-hand circle is taken."""
+    if not np.isfinite(turn_radius_m) or turn_radius_m <= arrival_m:
+        return targets
+    heading = x0[:, 3]
+    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    right = _right_of(heading)
+    to_target = targets - x0[:, :2]
+    side = np.where(np.sum(to_target * right, axis=-1) < 0.0, -1.0, 1.0)
+    centre = x0[:, :2] + (side * turn_radius_m)[:, None] * right
+    inside = (
+        np.linalg.norm(targets - centre, axis=-1)
+        < turn_radius_m - (1.0 - GO_AROUND_SHARE) * arrival_m
+    )
+    if not inside.any():
+        return targets
+    out = targets.copy()
+    out[inside] = x0[inside, :2] + reach_m * track[inside]
     return out
 
 
