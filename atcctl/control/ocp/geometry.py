@@ -281,16 +281,15 @@ def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
 def go_around(
     x0: Array, targets: Array, turn_radius_m: float, arrival_m: float, reach_m: float
 ) -> Array:
-    """The targets (n, 2) with each one that the aircraft cannot reach by turning replaced by a
-    point ``reach_m`` straight ahead: the go-around. A destination inside the circle that the
-    aircraft's tightest turn (``turn_radius_m``) flies on the destination's side, nearer its
-    centre than R − (1 − GO_AROUND_SHARE)·arrival_m, is missed by even that turn by more
-    than that; the terminal cost's nearest point is then on that
-    circle, and the aircraft orbits its destination at full turn rate (phase III, 20 aircraft
-    seed 3: sl-ac 23 km around it, passing 5.83 km from it on every lap for 13 minutes).
-    Flying straight on moves the circle off the destination; once it is out, the turn toward
-    it passes within (1 − GO_AROUND_SHARE)·arrival_m of it. On a tie (a destination straight
-    ahead or behind) the right-hand circle is taken."""
+    """The targets (n, 2), each one that the aircraft cannot reach by turning replaced by the
+    point ``reach_m`` straight ahead: the go-around (docs/control.md, "Go-around"). The
+    circle of the aircraft's tightest turn (``turn_radius_m``) on the target's side passes a
+    target nearer its centre than R − (1 − GO_AROUND_SHARE)·arrival_m by more than that. The
+    terminal cost's best point is then on that circle, and the aircraft orbits its
+    destination at full turn rate (phase III, 20 aircraft seed 3: sl-ac 13 minutes around a
+    23 km circle, 5.83 km from its destination on every lap). Flying straight on moves the
+    circle off the target, until the turn toward it passes within (1 − GO_AROUND_SHARE) of the
+    arrival radius. A target straight ahead or behind is judged by the right-hand circle."""
     if not np.isfinite(turn_radius_m) or turn_radius_m <= arrival_m:
         return targets
     heading = x0[:, 3]
