@@ -36,7 +36,9 @@ aircraft that had not arrived ended. Measured on the phase II files of the run t
 examples/results/traffic.json holds (2026-12-18): the three runs that left an aircraft out
 (blc-sep at 15° and 45°, sl-ac at 15°; it circles its destination outside its 5 km arrival
 circle, and the turn radius at 200 m/s and 0.5 deg/s is 23 km), run for 90 min instead of 30,
-still had not brought it in (14 to 36 km out at the end): the duration does not decide it.
+still had not brought it in (14 to 36 km out at the end): the duration does not decide it;
+such an aircraft orbits a destination inside its tightest turn, and since 2026-12-25 goes
+around instead (docs/control.md, "Go-around").
 
 **Controllers**: ``none`` and ``mvp`` are built in (BlueSky's settings, within blc's bounds:
 ±0.5 deg/s at 200 m/s), ``blc-sep`` and ``sl-ac`` are the files' own (head_on.atc's scenario 8
