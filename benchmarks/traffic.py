@@ -119,9 +119,6 @@ BUDGET_S = 600.0
 # eq. 32: how far below δ two aircraft at 200 m/s may come between the samples of a 10 s layer
 # that keeps δ at them, δ − √(δ² − (v·c)²)
 EQ32_M = SEPARATION_M - math.sqrt(SEPARATION_M**2 - (200.0 * 10.0) ** 2)
-# how far two arcs flown at 200 m/s and 0.5 deg/s bow off their chords over a 10 s interval, at
-# most: each by its sagitta v·c²·β/8 (docs/control.md, "Separation")
-BOW_M = 2 * 200.0 * 10.0**2 * math.radians(0.5) / 8
 STEP_S = 5  # head_on.atc's plant step
 
 # the Done-when's criteria per family (Verdict's fields)
@@ -753,9 +750,8 @@ def sentence(book: Book, family: str, controller: str) -> str:
         text += f" Its losses of separation are at most {depth(deepest)} deep" + (
             f"; in {some}, no deeper than the {EQ32_M:.0f} m that eq. 32 allows between the "
             "samples of a 10 s layer that keeps δ at its samples only (`separation samples`; "
-            "`separation on` keeps eq. 34's margin there, which holds δ on straight chords "
-            f"between the samples: such a dip is an elastic solve's, or up to {BOW_M:.0f} m the "
-            "bow of two arcs flown at full turn rate, which the margin leaves out)."
+            "`separation on` keeps eq. 34's margin there, widened by the arcs' bow: such a dip "
+            "is an elastic solve's)."
             if shallow
             else "."
         )

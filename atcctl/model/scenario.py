@@ -219,15 +219,22 @@ class Layer:
 
     def sample_minimum_m(self, delta_m: float) -> float:
         """The separation this layer keeps at its samples: its own minimum when it gives one;
-        on a layer that flies the aircraft (single-level or local), eq. 34's margin
-        √(δ² + (v_max·c)²), which keeps δ on the path between the samples too (a head-on pair
-        closes at 2·v_max), unless it asks for the samples only or has closest-approach rows;
-        else δ (a global layer's plans are not flown)."""
+        on a layer that flies the aircraft (single-level or local), eq. 34's margin widened by
+        the arcs' bow, √((δ + b)² + (v_max·c)²), which keeps δ on the path between the samples
+        too, unless it asks for the samples only or has closest-approach rows; else δ (a
+        global layer's plans are not flown). A head-on pair closes at 2·v_max, so a straight
+        chord between samples that far apart dips to δ at most; the paths are arcs, each
+        within A·c²/8 of its chord (A = √(α_max² + (v_max·β_max)²), the largest acceleration),
+        so b = A·c²/4 for the pair (43.6 m at 200 m/s, 0.5 deg/s and 10 s: without it, sl-ac
+        dipped 443 mm below δ in phase III, 20 aircraft seed 0, both aircraft turning)."""
         if self.separation_m is not None:
             return self.separation_m
         if self.separation_samples or self.closest_approach or self.role is Role.GLOBAL:
             return delta_m
-        return math.hypot(delta_m, self.speed.high * self.period_s)
+        c = self.period_s
+        turning = self.speed.high * max(abs(self.turn.low), abs(self.turn.high))
+        largest = math.hypot(max(abs(self.accel.low), abs(self.accel.high)), turning)
+        return math.hypot(delta_m + largest * c * c / 4.0, self.speed.high * c)
 
     @property
     def period_s(self) -> float:

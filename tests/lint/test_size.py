@@ -57,7 +57,7 @@ def test_hundred_aircraft_horizon_500_with_separation_is_an_error() -> None:
     assert len(found) == 1 and report.scenario is None  # run refuses it
     message = found[0].message
     assert "100 aircraft × 500 steps" in message and "GiB" in message
-    assert "2,375,400 for separation" in message  # 4,950 pairs × ~480 steps in reach of 11.03 km
+    assert "2,375,500 for separation" in message  # 4,950 pairs × ~480 steps in reach of 11.37 km
     assert "W260" not in [d.code for d in report.diagnostics]  # one finding per layer
 
 
