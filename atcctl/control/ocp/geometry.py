@@ -31,15 +31,15 @@ def _path_motion(
     straight segment its step predicts."""
     x, y, v, phi = (states[..., None, c] for c in range(4))
     if method is Discretization.EULER:
-        direction = np.stack([np.sin(phi), np.cos(phi)], axis=-1)
+        direction = _track_of(phi)
         position = np.stack([x, y], axis=-1) + (v * t)[..., None] * direction
         velocity = np.broadcast_to(v[..., None] * direction, position.shape)
         return position, velocity, np.zeros_like(position)
     alpha, beta = inputs[..., None, 0], inputs[..., None, 1]
     position = dynamics.position_at(states[..., None, :], inputs[..., None, :], t)
     speed, heading = v + alpha * t, phi + beta * t
-    direction = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
-    across = np.stack([np.cos(heading), -np.sin(heading)], axis=-1)
+    direction = _track_of(heading)
+    across = _right_of(heading)
     velocity = speed[..., None] * direction
     acceleration = alpha[..., None] * direction + (speed * beta)[..., None] * across
     return position, velocity, acceleration
@@ -109,7 +109,7 @@ def tangent(
     norm = np.linalg.norm(d, axis=-1)
     outside = norm >= radius
     radial = d / np.where(norm > 0, norm, 1.0)[..., None]
-    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    track = _track_of(heading)
     along = np.sum(d * track, axis=-1)
     if side is None:
         lateral = d - along[..., None] * track
@@ -165,7 +165,7 @@ def exit_side(
     the aircraft's earliest point inside decides, and every other point takes the side of its
     track that points the same way. Ties, and points exactly on a symmetric axis, go right."""
     right = _right_of(heading)  # (r, 2)
-    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    track = _track_of(heading)
     rel = centers[None, :, :] - points[:, None, :]  # (r, m, 2)
     along = np.sum(rel * track[:, None, :], axis=-1)
     lat = np.sum(rel * right[:, None, :], axis=-1)  # centre's offset to the right of the point
@@ -253,7 +253,7 @@ def give_way(x0: Array, horizon_s: float, separation_m: float) -> Array:
     n = x0.shape[0]
     i, j = np.triu_indices(n, 1)
     p = x0[:, :2]
-    track = np.stack([np.sin(x0[:, 3]), np.cos(x0[:, 3])], axis=-1)
+    track = _track_of(x0[:, 3])
     v = x0[:, 2:3] * track
     conflict = dynamics.straight_closest_m(p[i] - p[j], v[i] - v[j], horizon_s) < separation_m
     # near-symmetric: the two reach the crossing of their tracks within a separation of each
@@ -293,7 +293,7 @@ def go_around(
     if not np.isfinite(turn_radius_m) or turn_radius_m <= arrival_m:
         return targets
     heading = x0[:, 3]
-    track = np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    track = _track_of(heading)
     right = _right_of(heading)
     to_target = targets - x0[:, :2]
     side = np.where(np.sum(to_target * right, axis=-1) < 0.0, -1.0, 1.0)
@@ -307,6 +307,11 @@ def go_around(
     out = targets.copy()
     out[inside] = x0[inside, :2] + reach_m * track[inside]
     return out
+
+
+def _track_of(heading: Array) -> Array:
+    """The unit vector along a heading (clockwise from north): (sin, cos)."""
+    return np.stack([np.sin(heading), np.cos(heading)], axis=-1)
 
 
 def _right_of(heading: Array) -> Array:
