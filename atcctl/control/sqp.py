@@ -26,7 +26,15 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
-from atcctl.control.ocp import INPUT_REGULARIZATION, STATE_SCALE, Array, IntArray, Ocp, QpBuilder
+from atcctl.control.ocp import (
+    INPUT_REGULARIZATION,
+    STATE_SCALE,
+    Array,
+    IntArray,
+    Linearization,
+    Ocp,
+    QpBuilder,
+)
 from atcctl.control.ocp.geometry import give_way
 from atcctl.control.ocp.sparsity import (
     SCREEN_MARGIN_M,
@@ -141,16 +149,18 @@ def initial_guess(ocp: Ocp) -> Array:
     return ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
 
 
-def _kkt_residual(qp: Qp, res: QpResult, point: Array) -> float:
+def _kkt_residual(qp: Qp | Linearization, res: QpResult, point: Array) -> float:
     """KKT residual of the NLP at the current plan (``point``: zero steps, the L1 slacks at
     their values) with the QP's multipliers: stationarity, complementarity and primal
-    feasibility of the linearization there."""
+    feasibility of the linearization there. The Hessian's term P·x is zero at such a point
+    (P has no entries in the slacks' columns: QpBuilder._hessian), so a linearization
+    without P will do."""
     x = (
         point
         if point.size == qp.q.size
         else np.concatenate([point, np.zeros(qp.q.size - point.size)])
     )
-    grad = qp.P @ x + qp.q + qp.A.T @ res.y + qp.G.T @ res.z + res.z_box
+    grad = qp.q + qp.A.T @ res.y + qp.G.T @ res.z + res.z_box
     residual = float(np.max(np.abs(grad), initial=0.0))
     if qp.h.size:
         slack = qp.h - qp.G @ x
@@ -438,13 +448,24 @@ def _solve_once(
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
-    def build(penalty: float | None, z: Array | None) -> Qp:
+    def linearize(penalty: float | None) -> Linearization:
         nonlocal build_time, build_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
-        qp = builder.build(inputs, states, lam, penalty, z)
+        lin = builder.linearize(inputs, states, penalty)
+        build_time += time.perf_counter() - t0
+        build_cpu += time.thread_time() - c0
+        return lin
+
+    def with_hessian(lin: Linearization, z: Array | None) -> Qp:
+        nonlocal build_time, build_cpu
+        t0, c0 = time.perf_counter(), time.thread_time()
+        qp = builder.with_hessian(lin, inputs, states, lam, z)
         build_time += time.perf_counter() - t0
         build_cpu += time.thread_time() - c0
         return qp
+
+    def build(penalty: float | None, z: Array | None) -> Qp:
+        return with_hessian(linearize(penalty), z)
 
     def solved(qp: Qp) -> QpResult:
         nonlocal solve_time, solve_cpu
@@ -509,18 +530,19 @@ def _solve_once(
         in_elastic = elastic and ocp.violation(states) > 0  # back to exact once feasible
         penalty = ELASTIC_PENALTY if in_elastic else None
         curved = local_phase
-        qp = build(penalty, last.z if curved and last is not None else None)
-        if last is not None and last.z.size == qp.h.size and last.z_box.size == qp.q.size:
+        lin = linearize(penalty)
+        if last is not None and last.z.size == lin.h.size and last.z_box.size == lin.q.size:
             # The NLP's KKT residual at this plan with the last QP's multipliers (their estimate
             # for the plan its step led to), from this QP's gradients: for a converging SQP it
             # falls with the square of the step, whereas the residual with this QP's own
             # multipliers is about the size of its step's curvature term, P·d, and near the
             # solution sits at the rounding floor of the rollouts.
-            here = _kkt_residual(qp, last, builder.reference_point(inputs))
+            here = _kkt_residual(lin, last, builder.reference_point(inputs))
             if here <= opts.tolerance:
                 kkt = here
                 status = SqpStatus.SOLVED
                 break
+        qp = with_hessian(lin, last.z if curved and last is not None else None)
         if curved and last is not None and last.z.size == qp.h.size:
             res = _on_active_set(qp, last, solved)
         else:

@@ -279,3 +279,31 @@ def test_go_around_follows_the_heading_and_needs_a_turn_wider_than_the_arrival()
     out = go_around(x0, target, 20_000.0, 5000.0, 50_000.0)
     np.testing.assert_allclose(out, [[51_000.0, 2000.0]], atol=1e-9)
     np.testing.assert_array_equal(go_around(x0, target, 4000.0, 5000.0, 50_000.0), target)
+
+
+def test_the_hessian_has_no_slack_columns_so_a_linearization_gives_the_kkt_residual() -> None:
+    # sqp._kkt_residual leaves out P·x: at the reference point (zero steps, the L1 slacks at
+    # their values) it is exactly zero when P has no entries in the slacks' columns
+    from atcctl.control.ocp import QpBuilder
+    from atcctl.model.scenario import Weights
+
+    ocp = dataclasses.replace(
+        crossing_pair(closest=True),
+        weights=Weights(destination=1.0, turn=0.5, turn_change=2.0, accel=0.1, accel_change=1.0),
+    )
+    inputs = np.zeros((2, ocp.horizon, 2))
+    inputs[0, :3, 1] = 0.004
+    inputs[1, 2:5, 0] = 0.2
+    inputs = ocp.clip(inputs)
+    states = ocp.rollout(inputs)
+    costates = ocp.adjoint_costates(inputs, states)
+    builder = QpBuilder(ocp)
+    qp = builder.build(inputs, states, costates, None)
+    point = builder.reference_point(inputs)
+    assert np.count_nonzero(point) > 0  # the slacks are at |u| and |Δu|
+    assert np.count_nonzero(qp.P @ point) == 0
+    lin = builder.linearize(inputs, states, None)
+    again = builder.with_hessian(lin, inputs, states, costates)
+    assert (again.P != qp.P).nnz == 0 and (again.G != qp.G).nnz == 0
+    np.testing.assert_array_equal(again.q, qp.q)
+    np.testing.assert_array_equal(again.h, qp.h)

@@ -28,7 +28,7 @@ from atcctl.control.ocp.scales import (
     IntArray,
 )
 from atcctl.control.ocp.sparsity import Layout
-from atcctl.control.ocp.transcription import INPUT_REGULARIZATION, QpBuilder
+from atcctl.control.ocp.transcription import INPUT_REGULARIZATION, Linearization, QpBuilder
 
 __all__ = [
     "DEG",
@@ -43,6 +43,7 @@ __all__ = [
     "IntArray",
     "L1Term",
     "Layout",
+    "Linearization",
     "Ocp",
     "QpBuilder",
     "chord_minima",

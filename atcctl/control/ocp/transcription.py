@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from atcctl.control.ocp.geometry import (
@@ -83,6 +84,13 @@ class QpBuilder:
         (n, N, 4); with ``elastic`` = ρ, every inequality row gets a slack penalized by ρ. With
         ``multipliers`` (the previous QP's inequality multipliers: the rows are fixed for the
         solve), the Hessian also has the curvature of the circles and pairs they hold."""
+        return self.with_hessian(
+            self.linearize(inputs, states, elastic), inputs, states, costates, multipliers
+        )
+
+    def linearize(self, inputs: Array, states: Array, elastic: float | None) -> Linearization:
+        """The QP at (inputs, states) but its Hessian: what the KKT residual at the plan needs
+        (sqp._kkt_residual), and what a converged solve's last build is."""
         eq = self._dynamics_rows(inputs, states)
         ineq = Inequalities()
         self.circle_rows = []
@@ -92,18 +100,14 @@ class QpBuilder:
         self._closest_approach_rows(ineq, inputs, states)
         self._setpoint_rows(ineq, states)
         self._l1_rows(ineq, inputs)
-        q, p_mat = self._cost(inputs, states, costates)
-        if multipliers is not None:
-            self._circle_curvature(p_mat, multipliers)
+        q = self._gradient(states)
         lb, ub = self._bounds(inputs)
         h_vec = np.concatenate(ineq.rhs) if ineq.rhs else np.zeros(0)
         if elastic is not None:
             q, lb, ub = self._elastic_columns(ineq, q, lb, ub, elastic)
         n_total, n_eq = q.size, self.layout.dx.size
         tag = "elastic" if elastic is not None else "exact"
-        return Qp(
-            # symmetric as built: every block is added whole, at (i, j) and at (j, i)
-            P=p_mat.matrix((n_total, n_total), self.patterns, "P" + tag),
+        return Linearization(
             q=q,
             G=ineq.g.matrix((ineq.n_rows, n_total), self.patterns, "G" + tag),
             h=h_vec,
@@ -111,6 +115,34 @@ class QpBuilder:
             b=np.zeros(n_eq),
             lb=lb,
             ub=ub,
+            tag=tag,
+        )
+
+    def with_hessian(
+        self,
+        lin: Linearization,
+        inputs: Array,
+        states: Array,
+        costates: Array,
+        multipliers: Array | None = None,
+    ) -> Qp:
+        """The QP of ``lin`` (this builder's last linearization, at the same plan) with its
+        Hessian: the dynamics' curvature weighted by ``costates``, and with ``multipliers`` the
+        circles' and pairs' (see build)."""
+        p_mat = self._hessian(inputs, states, costates)
+        if multipliers is not None:
+            self._circle_curvature(p_mat, multipliers)
+        n_total = lin.q.size
+        return Qp(
+            # symmetric as built: every block is added whole, at (i, j) and at (j, i)
+            P=p_mat.matrix((n_total, n_total), self.patterns, "P" + lin.tag),
+            q=lin.q,
+            G=lin.G,
+            h=lin.h,
+            A=lin.A,
+            b=lin.b,
+            lb=lin.lb,
+            ub=lin.ub,
         )
 
     # --- equality rows ---
@@ -283,32 +315,46 @@ class QpBuilder:
 
     # --- objective, bounds, elastic columns ---
 
-    def _cost(self, inputs: Array, states: Array, costates: Array) -> tuple[Array, Triplets]:
-        """The scaled cost's gradient q and Hessian P: the terminal norm's (the norm's curvature
-        across the line to the target), the slacks' weights, the dynamics' curvature, and a
-        regularization of the input steps."""
+    def _gradient(self, states: Array) -> Array:
+        """The scaled cost's gradient q: the terminal norm's and the slacks' weights."""
         ocp, lay = self.ocp, self.layout
-        n = ocp.n_aircraft
         q = np.zeros(lay.n_vars)
-        p_mat = Triplets()
-        obj = self.obj
         w_f = ocp.weights.destination
         if w_f > 0:
-            ends = ocp.terminal
-            d = states[np.arange(n), ends, :2] - ocp.targets
-            unit_d, norm = unit_vectors(d, np.array([1.0, 0.0]))
-            cols = lay.dx[np.arange(n), ends - 1, :2]
-            q[cols] += obj * w_f * LENGTH_SCALE * unit_d
+            unit_d, _, cols = self._terminal(states)
+            q[cols] += self.obj * w_f * LENGTH_SCALE * unit_d
+        for t, term in enumerate(self.terms):
+            q[lay.slack[t]] = self.obj * term.weight
+        return q
+
+    def _hessian(self, inputs: Array, states: Array, costates: Array) -> Triplets:
+        """The scaled cost's Hessian P: the terminal norm's (the norm's curvature across the line
+        to the target), the dynamics' curvature, and a regularization of the input steps. Only
+        the input and state steps have entries: the L1 slacks' columns are empty (what makes
+        P·x vanish at the reference point: sqp._kkt_residual)."""
+        ocp, lay = self.ocp, self.layout
+        p_mat = Triplets()
+        w_f = ocp.weights.destination
+        if w_f > 0:
+            unit_d, norm, cols = self._terminal(states)
             hess = (np.eye(2) - unit_d[:, :, None] * unit_d[:, None, :]) / np.maximum(
                 norm, MIN_TERMINAL_DISTANCE
             )[:, None, None]
-            p_mat.add(cols[:, :, None], cols[:, None, :], obj * w_f * LENGTH_SCALE**2 * hess)
-        for t, term in enumerate(self.terms):
-            q[lay.slack[t]] = obj * term.weight
+            p_mat.add(cols[:, :, None], cols[:, None, :], self.obj * w_f * LENGTH_SCALE**2 * hess)
         self._dynamics_curvature(inputs, states, costates, p_mat)
         if self.free_idx.size:
             p_mat.add(lay.du.ravel(), lay.du.ravel(), self.regularization)
-        return q, p_mat
+        return p_mat
+
+    def _terminal(self, states: Array) -> tuple[Array, Array, IntArray]:
+        """Each aircraft's unit vector from its target to its terminal position, the distance,
+        and the columns of that position."""
+        ocp = self.ocp
+        n = ocp.n_aircraft
+        ends = ocp.terminal
+        d = states[np.arange(n), ends, :2] - ocp.targets
+        unit_d, norm = unit_vectors(d, np.array([1.0, 0.0]))
+        return unit_d, norm, self.layout.dx[np.arange(n), ends - 1, :2]
 
     def _dynamics_curvature(
         self, inputs: Array, states: Array, costates: Array, p_mat: Triplets
@@ -435,6 +481,21 @@ def _clip_psd(blocks: Array) -> Array:
     vals = np.maximum(vals, 0.0)
     clipped: Array = np.einsum("...ij,...j,...kj->...ik", vecs, vals, vecs)
     return clipped
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """A QP but its Hessian (QpBuilder.linearize): minimize qᵀx s.t. Gx ≤ h, Ax = b,
+    lb ≤ x ≤ ub; ``tag`` names its column layout (exact or elastic) for the pattern cache."""
+
+    q: Array
+    G: sp.csc_matrix
+    h: Array
+    A: sp.csc_matrix
+    b: Array
+    lb: Array
+    ub: Array
+    tag: str
 
 
 @dataclass(frozen=True)
