@@ -22,6 +22,7 @@ major version could in principle change what a seed gives (``atcctl expand`` fre
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,10 @@ def fits_on_boundary(radius_m: float, spacing_m: float) -> int:
     spaced, the most that can): n with 2·R·sin(π/n) ≥ spacing."""
     if spacing_m > 2.0 * radius_m:
         return 1
-    return max(1, math.floor(math.pi / math.asin(spacing_m / (2.0 * radius_m)) + 1e-9))
+    angle = math.asin(spacing_m / (2.0 * radius_m))
+    if angle <= math.pi / sys.maxsize:  # a spacing that small limits nothing (asin may be 0)
+        return sys.maxsize
+    return max(1, math.floor(math.pi / angle + 1e-9))
 
 
 @dataclass(frozen=True)

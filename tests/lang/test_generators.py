@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -276,6 +277,9 @@ def test_fits_on_boundary() -> None:
     assert fits_on_boundary(100_000.0, 2 * 100_000.0 * math.sin(math.pi / 33)) == 33
     assert fits_on_boundary(1000.0, 5000.0) == 1
     assert fits_on_boundary(1000.0, 2000.0) == 2
+    # a spacing whose arcsine underflows to 0 (5e-324 nm: found by tests/test_fuzz.py) limits
+    # nothing, and raises nothing
+    assert fits_on_boundary(80_000.0, 5e-324 * 1852.0) == sys.maxsize
 
 
 # --- --set ---
