@@ -518,7 +518,8 @@ def scenario6() -> Section:
         ),
         f"- The same with the thesis's own remedy, eq. 34's margins kept at the samples "
         f"(`separation LENGTH`; blc-margin: the decentralised BLC, its global layer at 29 km, its "
-        f"local layers without separation; sl-ac-margin: 11.04 km): {measured(margin)} "
+        f"local layers without separation; sl-ac-margin: 11.37 km, with the arcs' bow): "
+        f"{measured(margin)} "
         f"({verdict(holds(margin))}). Compute {compute(margin)}.",
         f"- With separation kept also at each interval's closest point of approach "
         f"(`closest_approach on`, not a thesis setting; blc-cpa's local layer plans the four "
@@ -574,13 +575,14 @@ def head_on() -> Section:
             "is met, but eq. 32 allows √(δ² − (v·c)²) = 9.04 km between them)."
         ),
         f"- Scenario 8 with eq. 34's margin on the local layer (blc-sep-margin: √(δ² + (v·c_d)²) "
-        f"= 9.47 km, `separation 9.48 km`): {kept('blc-sep-margin')}, against blc-sep's "
+        f"= 9.47 km, widened by the arcs' bow to 9.52 km, `separation 9.52 km`): "
+        f"{kept('blc-sep-margin')}, against blc-sep's "
         f"{case.doc('blc-sep')['compute']['total_s']:.2f} s.",
         f"- Scenario 8 with the local layer keeping δ also at each interval's closest point of "
         f"approach (blc-sep-cpa, `closest_approach on`, not a thesis setting): "
         f"{kept('blc-sep-cpa')}.",
         f"- The baseline SL-AC likewise: {case.min_sep_km('sl-ac'):.3f} km with 5 nm at its 10 s "
-        f"samples; with 9.48 km (sl-ac-margin) {kept('sl-ac-margin')}.",
+        f"samples; with 9.52 km (sl-ac-margin) {kept('sl-ac-margin')}.",
         f"- The exactly symmetric start resolves by both turning right (AC1 south, AC2 north), "
         f"for every controller above ({verdict(right)}).",
         "",

@@ -20,9 +20,13 @@ SEPARATION_BETWEEN_SAMPLES = CodeInfo(
         "A layer with separation on keeps every pair δ apart only at its samples (eq. 11). Two "
         "aircraft flying head-on close at 2·v_max, so between samples they can come closer "
         "unless c ≤ δ/(2·v_max) (eq. 31; the thesis: 5 nm at 200 m/s gives 23 s); even then a "
-        "pair can dip to √(δ² − (v_max·c)²) between samples (eq. 32). To hold δ with a longer "
-        "period the constraint needs the margin of eq. 34 with r_s = 0, √(δ² + (v_max·c)²): "
-        "write it as the layer's own minimum, `separation 11.04 km`. A layer whose own minimum "
+        "pair can dip to √(δ² − (v_max·c)²) between samples (eq. 32), and pairs that turn "
+        "closer still: their paths are arcs, which bow in from the chords by up to A·c²/4 "
+        "together (A = √(α_max² + (v_max·β_max)²), the largest acceleration). To hold δ with a "
+        "longer period the constraint needs the margin of eq. 34 with r_s = 0 widened by that "
+        "bow, √((δ + A·c²/4)² + (v_max·c)²), which `separation on` keeps by itself: or write it "
+        "as the layer's own minimum, `separation 11.37 km` at 30 s, 200 m/s and 0.5 deg/s (the "
+        "thesis's eq. 34 alone gives 11.04 km). A layer whose own minimum "
         "is above δ is judged against eq. 34 whatever its period; one below δ is always "
         "reported. Otherwise shorten the period, enforce separation in a faster layer (a local "
         "layer with separation on, as in the thesis's scenario 8), or set `closest_approach on` "
@@ -71,9 +75,13 @@ CLOSEST_APPROACH_WITHOUT_SEPARATION = CodeInfo(
 def eq34_margin(delta_m: float, radius_m: float, layer: Layer) -> float:
     """The minimum a layer must keep at its samples (its closest points of approach with
     closest_approach on) so that aircraft stay ``delta_m`` apart when each may still move
-    ``radius_m`` away from its plan (eq. 34; eq. 33 alone with closest_approach on)."""
+    ``radius_m`` away from its plan (eq. 34; eq. 33 alone with closest_approach on). A plan
+    that is flown (``radius_m`` 0) needs the arcs' bow too: the margin `separation on` gives
+    such a layer (Layer.flown_margin_m)."""
     if layer.closest_approach:
         return delta_m + 2.0 * radius_m
+    if radius_m == 0.0:
+        return layer.flown_margin_m(delta_m)
     return math.hypot(delta_m + 2.0 * radius_m, top_speed(layer) * layer.period_s)
 
 
@@ -111,7 +119,7 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
         if layer.closest_approach:
             continue  # it keeps its minimum between samples too; W231 adds the circles, if any
         needed = eq34_margin(delta, r_s, layer)
-        margin = f"eq. 34 with r_s = {fmt.km(r_s)}" if r_s else "eq. 34"
+        margin = f"eq. 34 with r_s = {fmt.km(r_s)}" if r_s else "eq. 34 with the arcs' bow"
         fixes = (
             f"set separation {fmt.km_ceil(needed)} in layer {layer.name}{inherit}, "
             "enforce separation in a faster layer, or set closest_approach on"
@@ -121,11 +129,15 @@ def check_separation_sampling(scenario: Scenario) -> Iterator[Diagnostic]:
             if own >= needed * (1.0 - REL_TOL):
                 continue
             between = math.sqrt(max(own**2 - (v * layer.period_s) ** 2, 0.0))  # eq. 32
+            turning = ""
+            if not r_s:  # the plan is flown: its arcs bow in from the chords (eq34_margin)
+                between = max(between - layer.arc_bow_m, 0.0)
+                turning = f" less the arcs' bow, {layer.arc_bow_m:.0f} m, when both turn"
             found = diagnostic(
                 SEPARATION_BETWEEN_SAMPLES,
                 f"layer {layer.name} keeps {fmt.km(own)} at its samples every "
                 f"{fmt.period(layer.period_ms)}, and between them a head-on pair at "
-                f"{fmt.speed(v)} may close to {fmt.km(between)} (eq. 32); holding "
+                f"{fmt.speed(v)} may close to {fmt.km(between)} (eq. 32{turning}); holding "
                 f"{fmt.km(delta)} needs {needed / 1000:.2f} km ({margin})",
                 layer.span_of("separation"),
                 fixes.replace(", enforce separation in a faster layer", ", shorten its period"),

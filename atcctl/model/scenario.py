@@ -231,10 +231,23 @@ class Layer:
             return self.separation_m
         if self.separation_samples or self.closest_approach or self.role is Role.GLOBAL:
             return delta_m
+        return self.flown_margin_m(delta_m)
+
+    def flown_margin_m(self, delta_m: float) -> float:
+        """Eq. 34's margin with r_s = 0 widened by the arcs' bow, √((δ + A·c²/4)² +
+        (v_max·c)²): what this layer's samples must keep for δ to hold on the flown path
+        between them (sample_minimum_m; lint's W230 asks for it)."""
+        return math.hypot(delta_m + self.arc_bow_m, self.speed.high * self.period_s)
+
+    @property
+    def arc_bow_m(self) -> float:
+        """A·c²/4: how much nearer than their chords a pair's paths between two samples can
+        come, each arc within A·c²/8 of its chord (A = √(α_max² + (v_max·β_max)²), the largest
+        acceleration)."""
         c = self.period_s
         turning = self.speed.high * max(abs(self.turn.low), abs(self.turn.high))
         largest = math.hypot(max(abs(self.accel.low), abs(self.accel.high)), turning)
-        return math.hypot(delta_m + largest * c * c / 4.0, self.speed.high * c)
+        return largest * c * c / 4.0
 
     @property
     def period_s(self) -> float:

@@ -3,7 +3,8 @@ loses separation (scenario 7); with it (`blc-sep`) it keeps it (scenario 8); the
 start resolves by both aircraft turning right. Measured between samples, blc-sep comes 1.6 m short
 (a strict xfail below): its local layer keeps δ only at its 10 s samples, and eq. 32 allows a dip
 between them. Two ways to keep it there: `blc-sep-margin`, the thesis's remedy, whose local layer
-keeps eq. 34's √(δ² + (v·c_d)²) = 9.47 km at its samples (`separation 9.48 km`); and
+keeps eq. 34's √(δ² + (v·c_d)²) = 9.47 km, widened by the arcs' bow, at its samples
+(`separation 9.52 km`); and
 `blc-sep-cpa`, whose local layer also keeps δ at each interval's closest point of approach
 (`closest_approach on`, not a thesis setting). With eq. 34's margin on the global layer instead
 (`blc-margin`, 14.6 km), scenario 7's decentralised BLC keeps separation too.
@@ -69,10 +70,10 @@ def test_separation_kept_between_samples(
 def test_eq34s_margin_costs_no_more_airspace_than_it_asks(
     scenario: Scenario, runs: dict[str, RunResult]
 ) -> None:
-    """The local plans keep 9.48 km at their samples: the plant's minimum lies between 5 nm and
+    """The local plans keep 9.52 km at their samples: the plant's minimum lies between 5 nm and
     that margin (the aircraft do not pass further apart than the margin asks)."""
     smallest = min_separation(runs["blc-sep-margin"].metrics)
-    assert scenario.settings.separation_m <= smallest <= 9480.0 + 50.0
+    assert scenario.settings.separation_m <= smallest <= 9520.0 + 50.0
 
 
 def test_scenario8_local_separation_restores_separation_but_for_a_metre_or_two(

@@ -3,9 +3,9 @@ BLC and SL-AC keep them separated and out of the area, within eq. 28's bound. Me
 samples, the thesis's configurations with a 5 nm constraint lose separation (strict xfails below),
 as the thesis's own analysis predicts (eqs. 31–33). With the thesis's remedy, eq. 34's margin
 kept at the samples (`blc-margin`: the decentralised BLC, its global layer at 29 km;
-`sl-ac-margin`: 11.04 km), they keep it. So do the `-cpa` variants (separation also at each
-interval's closest point of approach, not a thesis setting; blc-cpa's local layer plans the four
-aircraft together).
+`sl-ac-margin`: 11.37 km, eq. 34 with the arcs' bow), they keep it. So do the `-cpa` variants
+(separation also at each interval's closest point of approach, not a thesis setting; blc-cpa's
+local layer plans the four aircraft together).
 
 Variant: the first 12 min (an exact prefix of the full run): every pair has met and every aircraft
 is past the area by about 9 min (the full run's last loss of separation ends at 537 s).

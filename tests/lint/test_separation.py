@@ -34,8 +34,10 @@ def test_single_level_margin_has_no_setpoint_radius(build: Builder) -> None:
     # at the samples only (`separation samples`, the thesis's semantics)
     rough = dataclasses.replace(build.layer("rough", 30, 8), separation_samples=True)
     [found] = check_separation_sampling(build.scenario(ac, [], [build.single("sl", rough, 2)]))
-    # √(9.26² + 6²) = 11.03 km.
-    assert found.message.endswith("holding 9.26 km would need a 11.03 km constraint (eq. 34)")
+    # √((9.26 + 0.39)² + 6²) = 11.37 km: eq. 34 with the arcs' bow, A·c²/4 = 1.745 m/s² · 30² / 4
+    assert found.message.endswith(
+        "holding 9.26 km would need a 11.37 km constraint (eq. 34 with the arcs' bow)"
+    )
 
 
 def test_separation_on_keeps_the_margin_a_single_level_layer_needs(build: Builder) -> None:
@@ -140,24 +142,32 @@ def two_head_on(build: Builder) -> list[Aircraft]:
     return [build.aircraft("AC1"), build.aircraft("AC2", (140, 0), -90)]
 
 
-def test_a_layer_with_eq34s_margin_holds_separation(build: Builder) -> None:
-    # Single level at 30 s: eq. 34 with r_s = 0 is √(9.26² + 6²) = 11.034 km.
-    rough = own_minimum(build.layer("rough", 30, 8), 11_040.0)
+def test_a_layer_with_eq34s_margin_and_the_bow_holds_separation(build: Builder) -> None:
+    # Single level at 30 s: eq. 34 with r_s = 0 is √(9.26² + 6²) = 11.034 km (the thesis's);
+    # the arcs between samples bow in by A·c²/4 = 393 m at 0.5 deg/s, so it needs
+    # √((9.26 + 0.393)² + 6²) = 11.365 km, what `separation on` keeps
+    rough = own_minimum(build.layer("rough", 30, 8), 11_370.0)
     scenario = build.scenario(two_head_on(build), [], [build.single("sl", rough, 2)])
     assert not list(check_separation_sampling(scenario))
+    thesis = own_minimum(build.layer("rough", 30, 8), 11_040.0)
+    scenario = build.scenario(two_head_on(build), [], [build.single("sl", thesis, 2)])
+    [found] = check_separation_sampling(scenario)
+    assert found.message.endswith("holding 9.26 km needs 11.37 km (eq. 34 with the arcs' bow)")
 
 
 def test_a_layer_below_eq34s_margin_is_judged_whatever_its_period(build: Builder) -> None:
-    # 10 s is within eq. 31's 23 s, but an own minimum is held to eq. 34: 9.3 km is below
-    # √(9.26² + 2²) = 9.47 km, and between samples a pair may close to √(9.3² − 2²) = 9.08 km.
+    # 10 s is within eq. 31's 23 s, but an own minimum is held to eq. 34 with the arcs' bow:
+    # 9.3 km is below √((9.26 + 0.0436)² + 2²) = 9.516 km, and between samples a pair may close
+    # to √(9.3² − 2²) = 9.082 km on the chords, 43.6 m less on arcs that both turn.
     fast = own_minimum(build.layer("fast", 10, 8, separation=True), 9_300.0)
     scenario = build.scenario(two_head_on(build), [], [build.single("sl", fast, 2)])
     [found] = check_separation_sampling(scenario)
     assert found.message == (
         "layer fast keeps 9.30 km at its samples every 10 s, and between them a head-on pair at "
-        "200 m/s may close to 9.08 km (eq. 32); holding 9.26 km needs 9.47 km (eq. 34)"
+        "200 m/s may close to 9.04 km (eq. 32 less the arcs' bow, 44 m, when both turn); holding "
+        "9.26 km needs 9.52 km (eq. 34 with the arcs' bow)"
     )
-    assert found.hint is not None and found.hint.startswith("set separation 9.48 km in layer fast")
+    assert found.hint is not None and found.hint.startswith("set separation 9.52 km in layer fast")
     assert found.span == fast.spans["separation"]
 
 
@@ -315,7 +325,7 @@ def test_the_w230_hint_names_the_layers_that_would_inherit_the_margin() -> None:
     assert (
         w230.hint is not None
         and (
-            "set separation 11.1 km in layer rough (layer fine extends it and would inherit the "
+            "set separation 11.4 km in layer rough (layer fine extends it and would inherit the "
             "value: write separation in it too, or put the margin in a new layer that extends "
             "rough)"
         )
