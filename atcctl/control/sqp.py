@@ -31,7 +31,6 @@ from atcctl.control.ocp import (
     STATE_SCALE,
     Array,
     IntArray,
-    Linearization,
     Ocp,
     QpBuilder,
 )
@@ -149,12 +148,12 @@ def initial_guess(ocp: Ocp) -> Array:
     return ocp.clip(np.zeros((ocp.n_aircraft, ocp.horizon, 2)))
 
 
-def _kkt_residual(qp: Qp | Linearization, res: QpResult, point: Array) -> float:
+def _kkt_residual(qp: Qp, res: QpResult, point: Array) -> float:
     """KKT residual of the NLP at the current plan (``point``: zero steps, the L1 slacks at
     their values) with the QP's multipliers: stationarity, complementarity and primal
     feasibility of the linearization there. The Hessian's term P·x is zero at such a point
     (P has no entries in the slacks' columns: QpBuilder._hessian), so a linearization
-    without P will do."""
+    whose Hessian is still empty (QpBuilder.linearize) will do."""
     x = (
         point
         if point.size == qp.q.size
@@ -448,7 +447,7 @@ def _solve_once(
     def merit(u: Array, x: Array) -> float:
         return obj * ocp.cost(u, x) + rho * ocp.scaled_violation_sum(x)
 
-    def linearize(penalty: float | None) -> Linearization:
+    def linearize(penalty: float | None) -> Qp:
         nonlocal build_time, build_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
         lin = builder.linearize(inputs, states, penalty)
@@ -456,7 +455,7 @@ def _solve_once(
         build_cpu += time.thread_time() - c0
         return lin
 
-    def with_hessian(lin: Linearization, z: Array | None) -> Qp:
+    def with_hessian(lin: Qp, z: Array | None) -> Qp:
         nonlocal build_time, build_cpu
         t0, c0 = time.perf_counter(), time.thread_time()
         qp = builder.with_hessian(lin, inputs, states, lam, z)

@@ -28,7 +28,7 @@ from atcctl.control.ocp.scales import (
     IntArray,
 )
 from atcctl.control.ocp.sparsity import Layout
-from atcctl.control.ocp.transcription import INPUT_REGULARIZATION, Linearization, QpBuilder
+from atcctl.control.ocp.transcription import INPUT_REGULARIZATION, QpBuilder
 
 __all__ = [
     "DEG",
@@ -43,7 +43,6 @@ __all__ = [
     "IntArray",
     "L1Term",
     "Layout",
-    "Linearization",
     "Ocp",
     "QpBuilder",
     "chord_minima",

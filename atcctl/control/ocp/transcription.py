@@ -9,7 +9,7 @@ it numbers the rows and decides in which order duplicate entries are summed, hen
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -88,9 +88,10 @@ class QpBuilder:
             self.linearize(inputs, states, elastic), inputs, states, costates, multipliers
         )
 
-    def linearize(self, inputs: Array, states: Array, elastic: float | None) -> Linearization:
-        """The QP at (inputs, states) but its Hessian: what the KKT residual at the plan needs
-        (sqp._kkt_residual), and what a converged solve's last build is."""
+    def linearize(self, inputs: Array, states: Array, elastic: float | None) -> Qp:
+        """The QP at (inputs, states) with its Hessian left empty: what the KKT residual at the
+        plan needs (sqp._kkt_residual), and all that a converged solve's last build is.
+        :meth:`with_hessian` completes it."""
         eq = self._dynamics_rows(inputs, states)
         ineq = Inequalities()
         self.circle_rows = []
@@ -106,8 +107,9 @@ class QpBuilder:
         if elastic is not None:
             q, lb, ub = self._elastic_columns(ineq, q, lb, ub, elastic)
         n_total, n_eq = q.size, self.layout.dx.size
-        tag = "elastic" if elastic is not None else "exact"
-        return Linearization(
+        tag = self._tag(q)
+        return Qp(
+            P=sp.csc_matrix((n_total, n_total)),
             q=q,
             G=ineq.g.matrix((ineq.n_rows, n_total), self.patterns, "G" + tag),
             h=h_vec,
@@ -115,35 +117,30 @@ class QpBuilder:
             b=np.zeros(n_eq),
             lb=lb,
             ub=ub,
-            tag=tag,
         )
 
     def with_hessian(
         self,
-        lin: Linearization,
+        lin: Qp,
         inputs: Array,
         states: Array,
         costates: Array,
         multipliers: Array | None = None,
     ) -> Qp:
-        """The QP of ``lin`` (this builder's last linearization, at the same plan) with its
+        """The QP ``lin`` (this builder's last linearization, at the same plan) with its
         Hessian: the dynamics' curvature weighted by ``costates``, and with ``multipliers`` the
         circles' and pairs' (see build)."""
         p_mat = self._hessian(inputs, states, costates)
         if multipliers is not None:
             self._circle_curvature(p_mat, multipliers)
         n_total = lin.q.size
-        return Qp(
-            # symmetric as built: every block is added whole, at (i, j) and at (j, i)
-            P=p_mat.matrix((n_total, n_total), self.patterns, "P" + lin.tag),
-            q=lin.q,
-            G=lin.G,
-            h=lin.h,
-            A=lin.A,
-            b=lin.b,
-            lb=lin.lb,
-            ub=lin.ub,
-        )
+        # symmetric as built: every block is added whole, at (i, j) and at (j, i)
+        hessian = p_mat.matrix((n_total, n_total), self.patterns, "P" + self._tag(lin.q))
+        return replace(lin, P=hessian)
+
+    def _tag(self, q: Array) -> str:
+        """The pattern cache's name for the QP's column layout: with elastic columns or not."""
+        return "elastic" if q.size > self.layout.n_vars else "exact"
 
     # --- equality rows ---
 
@@ -481,21 +478,6 @@ def _clip_psd(blocks: Array) -> Array:
     vals = np.maximum(vals, 0.0)
     clipped: Array = np.einsum("...ij,...j,...kj->...ik", vecs, vals, vecs)
     return clipped
-
-
-@dataclass(frozen=True)
-class Linearization:
-    """A QP but its Hessian (QpBuilder.linearize): minimize qᵀx s.t. Gx ≤ h, Ax = b,
-    lb ≤ x ≤ ub; ``tag`` names its column layout (exact or elastic) for the pattern cache."""
-
-    q: Array
-    G: sp.csc_matrix
-    h: Array
-    A: sp.csc_matrix
-    b: Array
-    lb: Array
-    ub: Array
-    tag: str
 
 
 @dataclass(frozen=True)
