@@ -26,14 +26,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from atcctl.control.backends import DEFAULT_BACKEND, FALLBACK_BACKEND
-from atcctl.control.ocp import (
-    INPUT_REGULARIZATION,
-    STATE_SCALE,
-    Array,
-    IntArray,
-    Ocp,
-    QpBuilder,
-)
+from atcctl.control.ocp import INPUT_REGULARIZATION, STATE_SCALE, Array, IntArray, Ocp, QpBuilder
 from atcctl.control.ocp.geometry import give_way
 from atcctl.control.ocp.sparsity import (
     SCREEN_MARGIN_M,

@@ -460,11 +460,8 @@ class QpBuilder:
         change = 0.0
         w_f = ocp.weights.destination
         if w_f > 0:
-            rows, ends = np.arange(ocp.n_aircraft), ocp.terminal
-            d = states[rows, ends, :2] - ocp.targets
-            unit_d, _ = unit_vectors(d, np.array([1.0, 0.0]))
-            step = x[lay.dx[rows, ends - 1, :2]]
-            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * step))
+            unit_d, _, cols = self._terminal(states)
+            change += float(np.sum(self.obj * w_f * LENGTH_SCALE * unit_d * x[cols]))
         values = self._slack_arguments(inputs)
         for t, ((_c, _ch, weight, unit), old) in enumerate(zip(self.terms, values, strict=True)):
             change += float(self.obj * weight * np.sum(x[lay.slack[t]] - unit * np.abs(old)))
